@@ -2,7 +2,11 @@
 use clap::Parser;
 
 #[derive(Parser)]
-#[command(name = "ovi", version, about = "Value-based imitation learning (OVI and friends)")]
+#[command(
+    name = "ovi",
+    version,
+    about = "Value-based imitation learning (OVI and friends)"
+)]
 enum Cli {}
 
 fn main() -> anyhow::Result<()> {

@@ -1,15 +1,220 @@
 //! `ovi`: the command-line front end. Parses flags, calls the library crates, prints.
-use clap::Parser;
+//! No logic lives here beyond turning flags into calls and results into output.
+
+use anyhow::{Context, Result};
+use clap::{Args, Parser, Subcommand};
+use ovi_lab::synthetic::{self, Synthetic};
+use ovi_lab::tabular_cmd::{self, InstanceParams, RunFlags};
+use std::io::IsTerminal;
+use std::path::PathBuf;
 
 #[derive(Parser)]
 #[command(
     name = "ovi",
     version,
-    about = "Value-based imitation learning (OVI and friends)"
+    about = "Value-based imitation learning: OVI, its variants and baselines"
 )]
-enum Cli {}
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
 
-fn main() -> anyhow::Result<()> {
-    let _cli = Cli::parse();
+#[derive(Subcommand)]
+enum Command {
+    /// Reproduce one of the paper's experiments (results, CSV/JSON and PNG/SVG figures).
+    Reproduce(ReproduceArgs),
+    /// Exact tabular algorithms on your own MDP files, and the paper's instances.
+    #[command(subcommand)]
+    Tabular(TabularCommand),
+}
+
+#[derive(Args)]
+struct ReproduceArgs {
+    /// lower-bound (fig:exp1), dagger-vs-ovi (fig:section4_experiments), offline-scaling, or all.
+    experiment: String,
+    /// Base seed; every repetition derives its own stream from it.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Repetitions per point (default: the paper's, 500; offline-scaling 200).
+    #[arg(long)]
+    repetitions: Option<usize>,
+    /// Output directory (default: results/<experiment>).
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+#[derive(Subcommand)]
+enum TabularCommand {
+    /// Run an algorithm on an MDP file and write its result record.
+    Run {
+        #[arg(long)]
+        mdp: PathBuf,
+        /// ovi, q-ovi, raovi, spoil, bc or dagger.
+        #[arg(long)]
+        algo: String,
+        /// Iterations K per stage (dagger: rounds).
+        #[arg(long)]
+        k: Option<usize>,
+        /// Step size η.
+        #[arg(long)]
+        eta: Option<f64>,
+        /// τ_E: expert queries per stage (ovi, raovi), trajectories (spoil, bc, dagger), rounds (q-ovi).
+        #[arg(long = "tau-e")]
+        tau_e: Option<usize>,
+        /// RAOVI's expert roll-in probability α.
+        #[arg(long)]
+        alpha: Option<f64>,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Write the record here (default: print it).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Print {"j": J^π} for a policy file.
+    Evaluate {
+        #[arg(long)]
+        mdp: PathBuf,
+        #[arg(long)]
+        policy: PathBuf,
+    },
+    /// Write a built-in instance as an MDP file (`--list` shows them).
+    Instance {
+        name: Option<String>,
+        #[arg(long)]
+        list: bool,
+        #[arg(long)]
+        variant: Option<usize>,
+        #[arg(long)]
+        x: Option<usize>,
+        #[arg(long)]
+        epsilon: Option<f64>,
+        #[arg(long)]
+        n: Option<usize>,
+        #[arg(long)]
+        horizon: Option<usize>,
+        #[arg(long)]
+        states: Option<usize>,
+        #[arg(long)]
+        actions: Option<usize>,
+        #[arg(long = "class-size")]
+        class_size: Option<usize>,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+}
+
+fn emit(value: &serde_json::Value, out: Option<&PathBuf>) -> Result<()> {
+    match out {
+        Some(p) => {
+            ovi_lab::io::write_atomic(p, serde_json::to_string(value)?.as_bytes())?;
+            eprintln!("wrote {}", p.display());
+        }
+        None => println!("{}", serde_json::to_string(value)?),
+    }
     Ok(())
+}
+
+fn reproduce(a: ReproduceArgs) -> Result<()> {
+    let which: Vec<Synthetic> = if a.experiment == "all" {
+        Synthetic::ALL.to_vec()
+    } else {
+        vec![Synthetic::from_name(&a.experiment).with_context(|| {
+            let names: Vec<&str> = Synthetic::ALL.iter().map(|e| e.name()).collect();
+            format!(
+                "unknown experiment {:?}; choose one of {}, all",
+                a.experiment,
+                names.join(", ")
+            )
+        })?]
+    };
+    let progress = std::io::stderr().is_terminal();
+    for w in which {
+        let out = match (&a.out, a.experiment.as_str()) {
+            (Some(o), "all") => o.join(w.name()),
+            (Some(o), _) => o.clone(),
+            (None, _) => PathBuf::from("results").join(w.name()),
+        };
+        let reps = a.repetitions.unwrap_or(w.default_repetitions());
+        let t = std::time::Instant::now();
+        let summary = synthetic::compute(w, a.seed, reps, progress)?;
+        let secs = t.elapsed().as_secs_f64();
+        let files = synthetic::write_outputs(&summary, &out)?;
+        eprintln!("{}: {} repetitions per point in {secs:.2} s", w.name(), reps);
+        for f in files {
+            eprintln!("  wrote {}", f.display());
+        }
+    }
+    Ok(())
+}
+
+fn tabular(c: TabularCommand) -> Result<()> {
+    match c {
+        TabularCommand::Run {
+            mdp,
+            algo,
+            k,
+            eta,
+            tau_e,
+            alpha,
+            seed,
+            out,
+        } => {
+            let flags = RunFlags {
+                k,
+                eta,
+                tau_e,
+                alpha,
+                seed,
+            };
+            emit(&tabular_cmd::run(&mdp, &algo, &flags)?, out.as_ref())
+        }
+        TabularCommand::Evaluate { mdp, policy } => emit(&tabular_cmd::evaluate(&mdp, &policy)?, None),
+        TabularCommand::Instance {
+            name,
+            list,
+            variant,
+            x,
+            epsilon,
+            n,
+            horizon,
+            states,
+            actions,
+            class_size,
+            seed,
+            out,
+        } => {
+            let Some(name) = name.filter(|_| !list) else {
+                for (n, what) in tabular_cmd::INSTANCES {
+                    println!("{n:<22} {what}");
+                }
+                return Ok(());
+            };
+            let params = InstanceParams {
+                variant,
+                x,
+                epsilon,
+                n,
+                horizon,
+                states,
+                actions,
+                class_size,
+                seed,
+            };
+            emit(&tabular_cmd::instance(&name, &params)?, out.as_ref())
+        }
+    }
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let r = match cli.command {
+        Command::Reproduce(a) => reproduce(a),
+        Command::Tabular(c) => tabular(c),
+    };
+    if let Err(e) = r {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
 }

@@ -1,0 +1,31 @@
+//! Result files: written to a temporary file beside the target, then renamed, so a reader
+//! never sees a half-written file.
+
+use crate::LabError;
+use std::path::Path;
+
+/// Atomically writes `bytes` to `path` (creating parent directories).
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), LabError> {
+    let io = |e: std::io::Error| LabError::Io {
+        path: path.display().to_string(),
+        source: e,
+    };
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(io)?;
+    }
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = path.with_file_name(format!(".{name}.tmp{}", std::process::id()));
+    std::fs::write(&tmp, bytes).map_err(io)?;
+    std::fs::rename(&tmp, path).map_err(io)
+}
+
+/// Reads a whole text file, naming it in the error.
+pub fn read_text(path: &Path) -> Result<String, LabError> {
+    std::fs::read_to_string(path).map_err(|e| LabError::Io {
+        path: path.display().to_string(),
+        source: e,
+    })
+}

@@ -1,0 +1,179 @@
+//! Line plots with standard-error bands, as PNG and SVG.
+//!
+//! Text is drawn with DejaVu Sans embedded in the binary (`assets/fonts`), registered with
+//! plotters' `ab_glyph` backend, so PNGs have readable labels on a machine with no fonts.
+
+use crate::LabError;
+use plotters::prelude::*;
+use plotters::style::FontStyle;
+use std::path::Path;
+use std::sync::Once;
+
+static FONT: &[u8] = include_bytes!("../../../assets/fonts/DejaVuSans.ttf");
+static REGISTER: Once = Once::new();
+
+fn register_font() {
+    REGISTER.call_once(|| {
+        // The font is compiled in and known to parse; a failure would only lose PNG text.
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
+    });
+}
+
+/// One curve: `(x, mean, sem)` points.
+#[derive(Clone, Debug)]
+pub struct Series {
+    pub name: String,
+    pub points: Vec<(f64, f64, f64)>,
+    pub dashed: bool,
+    /// Index into the palette (curves of one method share a colour).
+    pub color: usize,
+}
+
+/// A figure: title, axis labels, whether x is on a log scale, and its curves.
+#[derive(Clone, Debug)]
+pub struct Figure {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub log_x: bool,
+    pub series: Vec<Series>,
+}
+
+const PALETTE: [RGBColor; 8] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+    RGBColor(255, 127, 14),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+];
+
+/// Writes `<stem>.png` and `<stem>.svg`.
+pub fn save(fig: &Figure, stem: &Path) -> Result<(), LabError> {
+    register_font();
+    let png = stem.with_extension("png");
+    let svg = stem.with_extension("svg");
+    let err = |p: &Path| {
+        let p = p.display().to_string();
+        move |e: String| LabError::Plot {
+            path: p.clone(),
+            message: e,
+        }
+    };
+    if let Some(dir) = stem.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| LabError::Io {
+            path: dir.display().to_string(),
+            source: e,
+        })?;
+    }
+    // Both files go through a temporary name and a rename, as every result file does.
+    // The image encoder picks the format from the extension, so the temporary name ends in .png.
+    let stem_name = stem
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp_png = png.with_file_name(format!(".{stem_name}.tmp{}.png", std::process::id()));
+    draw(fig, BitMapBackend::new(&tmp_png, (960, 640)).into_drawing_area()).map_err(err(&png))?;
+    std::fs::rename(&tmp_png, &png).map_err(|e| LabError::Io {
+        path: png.display().to_string(),
+        source: e,
+    })?;
+    let mut text = String::new();
+    draw(
+        fig,
+        SVGBackend::with_string(&mut text, (960, 640)).into_drawing_area(),
+    )
+    .map_err(err(&svg))?;
+    crate::io::write_atomic(&svg, text.as_bytes())
+}
+
+fn draw<DB: DrawingBackend>(fig: &Figure, root: DrawingArea<DB, plotters::coord::Shift>) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    root.fill(&WHITE).map_err(e)?;
+    let tx = |x: f64| if fig.log_x { x.max(1e-12).log10() } else { x };
+    let pts = fig.series.iter().flat_map(|s| s.points.iter());
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+    for &(x, m, s) in pts {
+        x0 = x0.min(tx(x));
+        x1 = x1.max(tx(x));
+        y0 = y0.min(m - s);
+        y1 = y1.max(m + s);
+    }
+    if x0 > x1 {
+        (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
+    }
+    let pad = ((y1 - y0) * 0.08).max(1e-3);
+    let (y0, y1) = (y0 - pad, y1 + pad);
+    let xpad = ((x1 - x0) * 0.03).max(1e-3);
+    let mut chart = ChartBuilder::on(&root)
+        .caption(&fig.title, ("sans-serif", 26))
+        .margin(18)
+        .x_label_area_size(55)
+        .y_label_area_size(75)
+        .build_cartesian_2d((x0 - xpad)..(x1 + xpad), y0..y1)
+        .map_err(e)?;
+    let log_x = fig.log_x;
+    let fmt_x = move |v: &f64| {
+        if log_x {
+            let x = 10f64.powf(*v);
+            if x >= 1.0 {
+                format!("{}", x.round())
+            } else {
+                format!("{x:.2}")
+            }
+        } else {
+            format!("{v}")
+        }
+    };
+    chart
+        .configure_mesh()
+        .x_desc(&fig.x_label)
+        .y_desc(&fig.y_label)
+        .x_label_formatter(&fmt_x)
+        .label_style(("sans-serif", 17))
+        .axis_desc_style(("sans-serif", 20))
+        .light_line_style(WHITE.mix(0.0))
+        .draw()
+        .map_err(e)?;
+    for s in &fig.series {
+        let c = PALETTE[s.color % PALETTE.len()];
+        let mut band: Vec<(f64, f64)> = s.points.iter().map(|&(x, m, se)| (tx(x), m + se)).collect();
+        band.extend(s.points.iter().rev().map(|&(x, m, se)| (tx(x), m - se)));
+        chart
+            .draw_series(std::iter::once(Polygon::new(band, c.mix(0.18))))
+            .map_err(e)?;
+        let line: Vec<(f64, f64)> = s.points.iter().map(|&(x, m, _)| (tx(x), m)).collect();
+        let style = c.stroke_width(3);
+        if s.dashed {
+            chart
+                .draw_series(DashedLineSeries::new(line.clone(), 10, 6, style))
+                .map_err(e)?
+                .label(&s.name)
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 12, y)], style));
+        } else {
+            chart
+                .draw_series(LineSeries::new(line.clone(), style))
+                .map_err(e)?
+                .label(&s.name)
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], style));
+        }
+        chart
+            .draw_series(line.iter().map(|&p| Circle::new(p, 3, c.filled())))
+            .map_err(e)?;
+    }
+    chart
+        .configure_series_labels()
+        .label_font(("sans-serif", 17))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
+        .map_err(e)?;
+    root.present().map_err(e)?;
+    Ok(())
+}

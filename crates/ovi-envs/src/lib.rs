@@ -11,6 +11,10 @@
 
 use thiserror::Error;
 
+pub mod seeding;
+
+pub use seeding::NpRandom;
+
 /// An observation or action space, as in `gymnasium.spaces`.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Space {

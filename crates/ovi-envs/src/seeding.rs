@@ -73,9 +73,9 @@ impl SeedSequence {
             }
         }
         for &w in words.iter().skip(POOL_SIZE) {
-            for i_dst in 0..POOL_SIZE {
+            for slot in pool.iter_mut() {
                 let h = hashmix(w, &mut hash_const);
-                pool[i_dst] = mix(pool[i_dst], h);
+                *slot = mix(*slot, h);
             }
         }
         SeedSequence { pool }

@@ -5,15 +5,30 @@
 //! - [`Space`]: observation and action spaces (`Discrete`, `Box`).
 //! - [`Action`]: a discrete index or a continuous vector.
 //! - [`Step`]: what one `step` returns.
+//! - [`make`] / [`make_discretized`] / [`list`]: the registry by Gymnasium id
+//!   (environments come wrapped in their [`wrappers::TimeLimit`]).
+//! - [`VecEnv`]: many environments with same-step autoreset, for PPO.
+//! - [`seeding::NpRandom`]: numpy's `SeedSequence` + `PCG64` + `Generator.uniform`.
+//! - [`commands`]: `replay` and `bench`, the library side of `ovi env`.
 //!
 //! Observations are `f32`, as Gymnasium returns them; environments keep their internal
 //! state at Gymnasium's precision (usually `f64`).
 
 use thiserror::Error;
 
+pub mod acrobot;
+pub mod cartpole;
+pub mod commands;
+pub mod mountain_car;
+pub mod pendulum;
+pub mod registry;
 pub mod seeding;
+pub mod vec_env;
+pub mod wrappers;
 
+pub use registry::{list, make, make_discretized, make_with};
 pub use seeding::NpRandom;
+pub use vec_env::{VecEnv, VecStep};
 
 /// An observation or action space, as in `gymnasium.spaces`.
 #[derive(Debug, Clone, PartialEq)]

@@ -1,0 +1,56 @@
+//! The environment registry by Gymnasium id: [`make`], [`make_discretized`], [`list`].
+//!
+//! Adding an environment is one line in [`REGISTRY`].
+
+use crate::wrappers::{DiscretizeActions, TimeLimit};
+use crate::{acrobot, cartpole, mountain_car, pendulum, Env, EnvError};
+
+/// One registered environment: its Gymnasium id, TimeLimit and constructor of the
+/// unwrapped environment.
+pub struct EnvSpec {
+    pub id: &'static str,
+    pub max_episode_steps: usize,
+    pub make: fn() -> Box<dyn Env>,
+}
+
+/// Every known environment, in `ovi env list` order.
+#[rustfmt::skip]
+pub const REGISTRY: &[EnvSpec] = &[
+    EnvSpec { id: "CartPole-v1", max_episode_steps: 500, make: || Box::new(cartpole::CartPole::new()) },
+    EnvSpec { id: "Acrobot-v1", max_episode_steps: 500, make: || Box::new(acrobot::Acrobot::new()) },
+    EnvSpec { id: "MountainCar-v0", max_episode_steps: 200, make: || Box::new(mountain_car::MountainCar::new()) },
+    EnvSpec { id: "Pendulum-v1", max_episode_steps: 200, make: || Box::new(pendulum::Pendulum::new()) },
+];
+
+/// The registered spec for `id`.
+pub fn spec(id: &str) -> Result<&'static EnvSpec, EnvError> {
+    REGISTRY
+        .iter()
+        .find(|s| s.id == id)
+        .ok_or_else(|| EnvError::UnknownEnv(id.to_string()))
+}
+
+/// `gymnasium.make(id)`: the environment wrapped in its [`TimeLimit`].
+pub fn make(id: &str) -> Result<Box<dyn Env>, EnvError> {
+    let s = spec(id)?;
+    Ok(Box::new(TimeLimit::new((s.make)(), s.max_episode_steps)))
+}
+
+/// `make(id)` with a continuous action space turned into `Discrete(n)` by
+/// [`DiscretizeActions`] (`make_discretized("Pendulum-v1", 11)` is the paper's Pendulum).
+pub fn make_discretized(id: &str, n: usize) -> Result<Box<dyn Env>, EnvError> {
+    Ok(Box::new(DiscretizeActions::new(make(id)?, n)?))
+}
+
+/// `make` or `make_discretized`, as the CLI's `--env ID [--discretize N]` asks.
+pub fn make_with(id: &str, discretize: Option<usize>) -> Result<Box<dyn Env>, EnvError> {
+    match discretize {
+        Some(n) => make_discretized(id, n),
+        None => make(id),
+    }
+}
+
+/// The registered ids.
+pub fn list() -> Vec<&'static str> {
+    REGISTRY.iter().map(|s| s.id).collect()
+}

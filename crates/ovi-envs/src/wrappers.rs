@@ -1,0 +1,192 @@
+//! Wrappers: [`TimeLimit`] (Gymnasium's `TimeLimit` + `OrderEnforcing`) and
+//! [`DiscretizeActions`] (index `i` of `n` → torque `linspace(low, high, n)[i]`).
+
+use crate::{Action, Env, EnvError, Space, Step};
+
+/// Whether `action` lies in `space` (finite, in-range, right length, right kind).
+pub fn action_in_space(space: &Space, action: &Action) -> bool {
+    match (space, action) {
+        (Space::Discrete(n), Action::Discrete(a)) => a < n,
+        (Space::Box { low, .. }, Action::Continuous(v)) => {
+            v.len() == low.len() && v.iter().all(|x| !x.is_nan())
+        }
+        _ => false,
+    }
+}
+
+/// Gymnasium's `TimeLimit(max_episode_steps)` and `OrderEnforcing` in one wrapper:
+/// `truncated` becomes true on step `max_episode_steps` (possibly together with
+/// `terminated`), and stepping before `reset` or after the episode ended is
+/// [`EnvError::NeedsReset`].
+pub struct TimeLimit {
+    inner: Box<dyn Env>,
+    max_episode_steps: usize,
+    elapsed: usize,
+    needs_reset: bool,
+}
+
+impl TimeLimit {
+    pub fn new(inner: Box<dyn Env>, max_episode_steps: usize) -> Self {
+        TimeLimit {
+            inner,
+            max_episode_steps,
+            elapsed: 0,
+            needs_reset: true,
+        }
+    }
+
+    /// Steps taken in the current episode.
+    pub fn elapsed_steps(&self) -> usize {
+        self.elapsed
+    }
+
+    pub fn max_episode_steps(&self) -> usize {
+        self.max_episode_steps
+    }
+}
+
+impl Env for TimeLimit {
+    fn reset(&mut self, seed: Option<u64>) -> Vec<f32> {
+        self.elapsed = 0;
+        self.needs_reset = false;
+        self.inner.reset(seed)
+    }
+
+    fn step(&mut self, action: &Action) -> Result<Step, EnvError> {
+        if self.needs_reset {
+            return Err(EnvError::NeedsReset);
+        }
+        let mut step = self.inner.step(action)?;
+        self.elapsed += 1;
+        if self.elapsed >= self.max_episode_steps {
+            step.truncated = true;
+        }
+        if step.terminated || step.truncated {
+            self.needs_reset = true;
+        }
+        Ok(step)
+    }
+
+    fn observation_space(&self) -> Space {
+        self.inner.observation_space()
+    }
+
+    fn action_space(&self) -> Space {
+        self.inner.action_space()
+    }
+
+    fn id(&self) -> &str {
+        self.inner.id()
+    }
+}
+
+/// numpy's `np.linspace(start, stop, num)` for `float64`: `i * step + start` with
+/// `step = (stop - start) / (num - 1)`, and the last element set to `stop` exactly.
+pub fn linspace(start: f64, stop: f64, num: usize) -> Vec<f64> {
+    if num == 0 {
+        return Vec::new();
+    }
+    if num == 1 {
+        return vec![start];
+    }
+    let step = (stop - start) / (num - 1) as f64;
+    let mut y: Vec<f64> = (0..num).map(|i| i as f64 * step + start).collect();
+    y[num - 1] = stop;
+    y
+}
+
+/// Turns a one-dimensional `Box(low, high)` action space into `Discrete(n)`: index `i`
+/// becomes the torque `linspace(low, high, n)[i]` (computed in `float64` as numpy does,
+/// then handed to the environment as its `float32` action).
+///
+/// This is the paper authors' discretization (`linspace(-2, 2, 11)` for Pendulum-v1), not
+/// Gymnasium's `DiscretizeAction` wrapper, which uses bin centres.
+pub struct DiscretizeActions {
+    inner: Box<dyn Env>,
+    values: Vec<f32>,
+    id: String,
+}
+
+impl DiscretizeActions {
+    pub fn new(inner: Box<dyn Env>, n: usize) -> Result<Self, EnvError> {
+        let (low, high) = match inner.action_space() {
+            Space::Box { low, high } if low.len() == 1 => (low[0], high[0]),
+            other => {
+                return Err(EnvError::Invalid(format!(
+                    "--discretize needs a one-dimensional continuous action space; {} has {:?}",
+                    inner.id(),
+                    other
+                )))
+            }
+        };
+        if n == 0 {
+            return Err(EnvError::Invalid(
+                "--discretize needs at least 1 bin, got 0".to_string(),
+            ));
+        }
+        if !(low.is_finite() && high.is_finite()) {
+            return Err(EnvError::Invalid(format!(
+                "cannot discretize the unbounded action space of {}",
+                inner.id()
+            )));
+        }
+        let values = linspace(low as f64, high as f64, n)
+            .into_iter()
+            .map(|v| v as f32)
+            .collect();
+        let id = inner.id().to_string();
+        Ok(DiscretizeActions { inner, values, id })
+    }
+
+    /// The continuous action each index maps to.
+    pub fn values(&self) -> &[f32] {
+        &self.values
+    }
+}
+
+impl Env for DiscretizeActions {
+    fn reset(&mut self, seed: Option<u64>) -> Vec<f32> {
+        self.inner.reset(seed)
+    }
+
+    fn step(&mut self, action: &Action) -> Result<Step, EnvError> {
+        match action {
+            Action::Discrete(i) if *i < self.values.len() => {
+                self.inner.step(&Action::Continuous(vec![self.values[*i]]))
+            }
+            _ => Err(EnvError::InvalidAction {
+                action: action.clone(),
+                space: self.action_space(),
+            }),
+        }
+    }
+
+    fn observation_space(&self) -> Space {
+        self.inner.observation_space()
+    }
+
+    fn action_space(&self) -> Space {
+        Space::Discrete(self.values.len())
+    }
+
+    fn id(&self) -> &str {
+        &self.id
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn linspace_matches_numpy() {
+        // np.linspace(-2, 2, 11).view(np.uint64)
+        let want: [u64; 11] = include!("linspace_golden.rs");
+        let got: Vec<u64> = linspace(-2.0, 2.0, 11)
+            .iter()
+            .map(|v| v.to_bits())
+            .collect();
+        assert_eq!(got, want.to_vec());
+        assert_eq!(linspace(-2.0, 2.0, 1), vec![-2.0]);
+    }
+}

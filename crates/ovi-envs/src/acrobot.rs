@@ -8,7 +8,7 @@
 use std::f64::consts::PI;
 
 use crate::seeding::NpRandom;
-use crate::{Action, Env, EnvError, Space, Step};
+use crate::{py_pow2, Action, Env, EnvError, Space, Step};
 
 const DT: f64 = 0.2;
 const LINK_LENGTH_1: f64 = 1.0;
@@ -58,7 +58,8 @@ fn bound(x: f64, m: f64, big_m: f64) -> f64 {
 }
 
 /// `_dsdt` with the "book" equations; `a` is the torque. Expressions keep Python's
-/// left-to-right evaluation order so results are bit-identical.
+/// left-to-right evaluation order so results are bit-identical; `**2` of a variable is C
+/// `pow` ([`py_pow2`]), of a constant it is exact (`0.5**2`, `1.0**2`).
 fn dsdt(s: &[f64; 4], a: f64) -> [f64; 4] {
     let m1 = LINK_MASS_1;
     let m2 = LINK_MASS_2;
@@ -73,12 +74,12 @@ fn dsdt(s: &[f64; 4], a: f64) -> [f64; 4] {
         m1 * (lc1 * lc1) + m2 * (l1 * l1 + lc2 * lc2 + 2.0 * l1 * lc2 * theta2.cos()) + i1 + i2;
     let d2 = m2 * (lc2 * lc2 + l1 * lc2 * theta2.cos()) + i2;
     let phi2 = m2 * lc2 * g * (theta1 + theta2 - PI / 2.0).cos();
-    let phi1 = -m2 * l1 * lc2 * (dtheta2 * dtheta2) * theta2.sin()
+    let phi1 = -m2 * l1 * lc2 * py_pow2(dtheta2) * theta2.sin()
         - 2.0 * m2 * l1 * lc2 * dtheta2 * dtheta1 * theta2.sin()
         + (m1 * lc1 + m2 * l1) * g * (theta1 - PI / 2.0).cos()
         + phi2;
-    let ddtheta2 = (a + d2 / d1 * phi1 - m2 * l1 * lc2 * (dtheta1 * dtheta1) * theta2.sin() - phi2)
-        / (m2 * (lc2 * lc2) + i2 - (d2 * d2) / d1);
+    let ddtheta2 = (a + d2 / d1 * phi1 - m2 * l1 * lc2 * py_pow2(dtheta1) * theta2.sin() - phi2)
+        / (m2 * (lc2 * lc2) + i2 - py_pow2(d2) / d1);
     let ddtheta1 = -(d2 * ddtheta2 + phi1) / d1;
     [dtheta1, dtheta2, ddtheta1, ddtheta2]
 }

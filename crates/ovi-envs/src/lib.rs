@@ -92,3 +92,12 @@ pub trait Env: Send {
     /// Gymnasium id, e.g. `"CartPole-v1"`.
     fn id(&self) -> &str;
 }
+
+/// Python's `x ** 2` for a `float`/`np.float64`, which calls the C library's `pow(x, 2.0)`.
+/// That is *not* always `x * x` (glibc's `pow` is within 0.52 ulp, not correctly rounded),
+/// so environments whose Gymnasium source writes `**2` use this. `black_box` stops the
+/// compiler from folding `pow(x, 2.0)` into `x * x`.
+#[inline]
+pub(crate) fn py_pow2(x: f64) -> f64 {
+    x.powf(std::hint::black_box(2.0))
+}

@@ -1,7 +1,7 @@
 //! Bad input is an error, never a panic; `replay` and `bench` behave as `ovi env` documents.
 
 use ovi_envs::commands::{bench, replay, ReplayError};
-use ovi_envs::{list, make, make_discretized, make_with, Action, Env, EnvError, VecEnv};
+use ovi_envs::{list, make, make_discretized, make_with, Action, EnvError, VecEnv};
 use serde_json::Value;
 
 #[test]

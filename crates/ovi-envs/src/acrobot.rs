@@ -8,7 +8,7 @@
 use std::f64::consts::PI;
 
 use crate::seeding::NpRandom;
-use crate::{py_pow2, Action, Env, EnvError, Space, Step};
+use crate::{check_obs_len, py_pow2, Action, Env, EnvError, Outcome, Space, Step};
 
 const DT: f64 = 0.2;
 const LINK_LENGTH_1: f64 = 1.0;
@@ -118,8 +118,8 @@ impl Acrobot {
         }
     }
 
-    fn obs(s: &[f64; 4]) -> Vec<f32> {
-        vec![
+    fn obs(s: &[f64; 4]) -> [f32; 6] {
+        [
             s[0].cos() as f32,
             s[0].sin() as f32,
             s[1].cos() as f32,
@@ -147,10 +147,17 @@ impl Env for Acrobot {
         }
         self.state = Some(s);
         self.done = false;
-        Self::obs(&s)
+        Self::obs(&s).to_vec()
     }
 
     fn step(&mut self, action: &Action) -> Result<Step, EnvError> {
+        let mut obs = vec![0.0; 6];
+        let o = self.step_into(action, &mut obs)?;
+        Ok(o.with_obs(obs))
+    }
+
+    fn step_into(&mut self, action: &Action, obs: &mut [f32]) -> Result<Outcome, EnvError> {
+        check_obs_len(obs, 6)?;
         let a = match action {
             Action::Discrete(a) if *a < 3 => *a,
             _ => {
@@ -172,8 +179,8 @@ impl Env for Acrobot {
         self.state = Some(ns);
         let terminated = -ns[0].cos() - (ns[1] + ns[0]).cos() > 1.0;
         self.done = terminated;
-        Ok(Step {
-            obs: Self::obs(&ns),
+        obs.copy_from_slice(&Self::obs(&ns));
+        Ok(Outcome {
             reward: if terminated { 0.0 } else { -1.0 },
             terminated,
             truncated: false,

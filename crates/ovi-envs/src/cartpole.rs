@@ -5,7 +5,7 @@
 //! observations are that state cast to `f32`.
 
 use crate::seeding::NpRandom;
-use crate::{Action, Env, EnvError, Space, Step};
+use crate::{check_obs_len, Action, Env, EnvError, Outcome, Space, Step};
 
 const GRAVITY: f64 = 9.8;
 const MASSCART: f64 = 1.0;
@@ -45,8 +45,8 @@ impl CartPole {
         }
     }
 
-    fn obs(s: &[f64; 4]) -> Vec<f32> {
-        s.iter().map(|&v| v as f32).collect()
+    fn obs(s: &[f64; 4]) -> [f32; 4] {
+        s.map(|v| v as f32)
     }
 
     /// The internal `float64` state, if reset.
@@ -66,10 +66,17 @@ impl Env for CartPole {
         }
         self.state = Some(s);
         self.done = false;
-        Self::obs(&s)
+        Self::obs(&s).to_vec()
     }
 
     fn step(&mut self, action: &Action) -> Result<Step, EnvError> {
+        let mut obs = vec![0.0; 4];
+        let o = self.step_into(action, &mut obs)?;
+        Ok(o.with_obs(obs))
+    }
+
+    fn step_into(&mut self, action: &Action, obs: &mut [f32]) -> Result<Outcome, EnvError> {
+        check_obs_len(obs, 4)?;
         let a = match action {
             Action::Discrete(a) if *a < 2 => *a,
             _ => {
@@ -101,8 +108,8 @@ impl Env for CartPole {
         #[allow(clippy::manual_range_contains)]
         let terminated = x < -X_THRESHOLD || x > X_THRESHOLD || theta < -th || theta > th;
         self.done = terminated;
-        Ok(Step {
-            obs: Self::obs(&s),
+        obs.copy_from_slice(&Self::obs(&s));
+        Ok(Outcome {
             reward: 1.0,
             terminated,
             truncated: false,

@@ -67,6 +67,25 @@ pub struct Step {
     pub truncated: bool,
 }
 
+/// [`Step`] without the observation, as [`Env::step_into`] returns it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Outcome {
+    pub reward: f64,
+    pub terminated: bool,
+    pub truncated: bool,
+}
+
+impl Outcome {
+    pub fn with_obs(self, obs: Vec<f32>) -> Step {
+        Step {
+            obs,
+            reward: self.reward,
+            terminated: self.terminated,
+            truncated: self.truncated,
+        }
+    }
+}
+
 /// Errors an environment reports instead of panicking.
 #[derive(Debug, Error, PartialEq)]
 pub enum EnvError {
@@ -87,6 +106,25 @@ pub enum EnvError {
 pub trait Env: Send {
     fn reset(&mut self, seed: Option<u64>) -> Vec<f32>;
     fn step(&mut self, action: &Action) -> Result<Step, EnvError>;
+    /// `step` without allocating: writes the observation into `obs` (which must have the
+    /// observation space's length) and returns the rest. [`VecEnv`] uses this; the
+    /// built-in environments override it, and `step` calls it.
+    fn step_into(&mut self, action: &Action, obs: &mut [f32]) -> Result<Outcome, EnvError> {
+        let s = self.step(action)?;
+        if obs.len() != s.obs.len() {
+            return Err(EnvError::Invalid(format!(
+                "step_into: observation buffer has length {}, the observation has {}",
+                obs.len(),
+                s.obs.len()
+            )));
+        }
+        obs.copy_from_slice(&s.obs);
+        Ok(Outcome {
+            reward: s.reward,
+            terminated: s.terminated,
+            truncated: s.truncated,
+        })
+    }
     fn observation_space(&self) -> Space;
     fn action_space(&self) -> Space;
     /// Gymnasium id, e.g. `"CartPole-v1"`.
@@ -100,4 +138,16 @@ pub trait Env: Send {
 #[inline]
 pub(crate) fn py_pow2(x: f64) -> f64 {
     x.powf(std::hint::black_box(2.0))
+}
+
+/// `step_into`'s buffer check, done before the environment moves.
+pub(crate) fn check_obs_len(obs: &[f32], n: usize) -> Result<(), EnvError> {
+    if obs.len() == n {
+        Ok(())
+    } else {
+        Err(EnvError::Invalid(format!(
+            "step_into: observation buffer has length {}, expected {n}",
+            obs.len()
+        )))
+    }
 }

@@ -3,7 +3,7 @@
 //! non-negative velocity.
 
 use crate::seeding::NpRandom;
-use crate::{Action, Env, EnvError, Space, Step};
+use crate::{check_obs_len, Action, Env, EnvError, Outcome, Space, Step};
 
 const MIN_POSITION: f64 = -1.2;
 const MAX_POSITION: f64 = 0.6;
@@ -54,6 +54,13 @@ impl Env for MountainCar {
     }
 
     fn step(&mut self, action: &Action) -> Result<Step, EnvError> {
+        let mut obs = vec![0.0; 2];
+        let o = self.step_into(action, &mut obs)?;
+        Ok(o.with_obs(obs))
+    }
+
+    fn step_into(&mut self, action: &Action, obs: &mut [f32]) -> Result<Outcome, EnvError> {
+        check_obs_len(obs, 2)?;
         let a = match action {
             Action::Discrete(a) if *a < 3 => *a,
             _ => {
@@ -79,8 +86,8 @@ impl Env for MountainCar {
         let terminated = position >= GOAL_POSITION && velocity >= GOAL_VELOCITY;
         self.state = Some([position, velocity]);
         self.done = terminated;
-        Ok(Step {
-            obs: vec![position as f32, velocity as f32],
+        obs.copy_from_slice(&[position as f32, velocity as f32]);
+        Ok(Outcome {
             reward: -1.0,
             terminated,
             truncated: false,

@@ -9,7 +9,7 @@
 use std::f64::consts::PI;
 
 use crate::seeding::NpRandom;
-use crate::{py_pow2, Action, Env, EnvError, Space, Step};
+use crate::{check_obs_len, py_pow2, Action, Env, EnvError, Outcome, Space, Step};
 
 const MAX_SPEED: f64 = 8.0;
 const MAX_TORQUE: f32 = 2.0;
@@ -58,8 +58,8 @@ impl Pendulum {
         }
     }
 
-    fn obs(s: &[f64; 2]) -> Vec<f32> {
-        vec![s[0].cos() as f32, s[0].sin() as f32, s[1] as f32]
+    fn obs(s: &[f64; 2]) -> [f32; 3] {
+        [s[0].cos() as f32, s[0].sin() as f32, s[1] as f32]
     }
 
     /// The internal state `[theta, theta_dot]`, if reset.
@@ -76,10 +76,17 @@ impl Env for Pendulum {
         // uniform(low=-[pi, 1], high=[pi, 1]): numpy's `low + (high - low) * u`.
         let s = [self.rng.uniform(-PI, PI), self.rng.uniform(-1.0, 1.0)];
         self.state = Some(s);
-        Self::obs(&s)
+        Self::obs(&s).to_vec()
     }
 
     fn step(&mut self, action: &Action) -> Result<Step, EnvError> {
+        let mut obs = vec![0.0; 3];
+        let o = self.step_into(action, &mut obs)?;
+        Ok(o.with_obs(obs))
+    }
+
+    fn step_into(&mut self, action: &Action, obs: &mut [f32]) -> Result<Outcome, EnvError> {
+        check_obs_len(obs, 3)?;
         let u = match action {
             Action::Continuous(v) if v.len() == 1 && !v[0].is_nan() => v[0],
             _ => {
@@ -102,8 +109,8 @@ impl Env for Pendulum {
         let newth = th + newthdot * DT;
         let s = [newth, newthdot];
         self.state = Some(s);
-        Ok(Step {
-            obs: Self::obs(&s),
+        obs.copy_from_slice(&Self::obs(&s));
+        Ok(Outcome {
             reward: -costs,
             terminated: false,
             truncated: false,

@@ -139,9 +139,11 @@ impl VecEnv {
                 self.action_space
             )));
         }
-        self.out.obs.clear();
+        let d = self.obs_dim;
+        self.out.obs.resize(self.envs.len() * d, 0.0);
         for (i, (env, a)) in self.envs.iter_mut().zip(actions).enumerate() {
-            let s = env.step(a)?;
+            let slot = &mut self.out.obs[i * d..(i + 1) * d];
+            let s = env.step_into(a, slot)?;
             self.ep_return[i] += s.reward;
             self.ep_len[i] += 1;
             self.out.rewards[i] = s.reward;
@@ -151,12 +153,18 @@ impl VecEnv {
                 self.out.episode[i] = Some((self.ep_return[i], self.ep_len[i]));
                 self.ep_return[i] = 0.0;
                 self.ep_len[i] = 0;
-                self.out.final_obs[i] = Some(s.obs);
-                self.out.obs.extend(env.reset(None));
+                self.out.final_obs[i] = Some(slot.to_vec());
+                let first = env.reset(None);
+                if first.len() != d {
+                    return Err(EnvError::Invalid(format!(
+                        "environment {i} returned a {}-long observation, expected {d}",
+                        first.len()
+                    )));
+                }
+                slot.copy_from_slice(&first);
             } else {
                 self.out.final_obs[i] = None;
                 self.out.episode[i] = None;
-                self.out.obs.extend(s.obs);
             }
         }
         Ok(&self.out)

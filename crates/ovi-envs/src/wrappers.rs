@@ -1,7 +1,7 @@
 //! Wrappers: [`TimeLimit`] (Gymnasium's `TimeLimit` + `OrderEnforcing`) and
 //! [`DiscretizeActions`] (index `i` of `n` → torque `linspace(low, high, n)[i]`).
 
-use crate::{Action, Env, EnvError, Space, Step};
+use crate::{Action, Env, EnvError, Outcome, Space, Step};
 
 /// Whether `action` lies in `space` (finite, in-range, right length, right kind).
 pub fn action_in_space(space: &Space, action: &Action) -> bool {
@@ -35,6 +35,18 @@ impl TimeLimit {
         }
     }
 
+    /// Counts the step; truncates at the limit; remembers that the episode ended.
+    fn account(&mut self, mut o: Outcome) -> Outcome {
+        self.elapsed += 1;
+        if self.elapsed >= self.max_episode_steps {
+            o.truncated = true;
+        }
+        if o.terminated || o.truncated {
+            self.needs_reset = true;
+        }
+        o
+    }
+
     /// Steps taken in the current episode.
     pub fn elapsed_steps(&self) -> usize {
         self.elapsed
@@ -57,14 +69,21 @@ impl Env for TimeLimit {
             return Err(EnvError::NeedsReset);
         }
         let mut step = self.inner.step(action)?;
-        self.elapsed += 1;
-        if self.elapsed >= self.max_episode_steps {
-            step.truncated = true;
-        }
-        if step.terminated || step.truncated {
-            self.needs_reset = true;
-        }
+        let o = self.account(Outcome {
+            reward: step.reward,
+            terminated: step.terminated,
+            truncated: step.truncated,
+        });
+        step.truncated = o.truncated;
         Ok(step)
+    }
+
+    fn step_into(&mut self, action: &Action, obs: &mut [f32]) -> Result<Outcome, EnvError> {
+        if self.needs_reset {
+            return Err(EnvError::NeedsReset);
+        }
+        let o = self.inner.step_into(action, obs)?;
+        Ok(self.account(o))
     }
 
     fn observation_space(&self) -> Space {
@@ -104,6 +123,8 @@ pub fn linspace(start: f64, stop: f64, num: usize) -> Vec<f64> {
 pub struct DiscretizeActions {
     inner: Box<dyn Env>,
     values: Vec<f32>,
+    /// `Action::Continuous(vec![values[i]])`, built once.
+    actions: Vec<Action>,
     id: String,
 }
 
@@ -130,12 +151,35 @@ impl DiscretizeActions {
                 inner.id()
             )));
         }
-        let values = linspace(low as f64, high as f64, n)
+        let values: Vec<f32> = linspace(low as f64, high as f64, n)
             .into_iter()
             .map(|v| v as f32)
             .collect();
         let id = inner.id().to_string();
-        Ok(DiscretizeActions { inner, values, id })
+        let actions = values
+            .iter()
+            .map(|&v| Action::Continuous(vec![v]))
+            .collect();
+        Ok(DiscretizeActions {
+            inner,
+            values,
+            actions,
+            id,
+        })
+    }
+
+    fn invalid(&self, action: &Action) -> EnvError {
+        EnvError::InvalidAction {
+            action: action.clone(),
+            space: self.action_space(),
+        }
+    }
+
+    fn lookup(&self, action: &Action) -> Result<&Action, EnvError> {
+        match action {
+            Action::Discrete(i) if *i < self.actions.len() => Ok(&self.actions[*i]),
+            _ => Err(self.invalid(action)),
+        }
     }
 
     /// The continuous action each index maps to.
@@ -150,15 +194,17 @@ impl Env for DiscretizeActions {
     }
 
     fn step(&mut self, action: &Action) -> Result<Step, EnvError> {
-        match action {
-            Action::Discrete(i) if *i < self.values.len() => {
-                self.inner.step(&Action::Continuous(vec![self.values[*i]]))
-            }
-            _ => Err(EnvError::InvalidAction {
-                action: action.clone(),
-                space: self.action_space(),
-            }),
-        }
+        let a = self.lookup(action)?.clone();
+        self.inner.step(&a)
+    }
+
+    fn step_into(&mut self, action: &Action, obs: &mut [f32]) -> Result<Outcome, EnvError> {
+        // Borrow the prebuilt action (a field disjoint from `inner`): no allocation.
+        let a = match action {
+            Action::Discrete(i) if *i < self.actions.len() => &self.actions[*i],
+            _ => return Err(self.invalid(action)),
+        };
+        self.inner.step_into(a, obs)
     }
 
     fn observation_space(&self) -> Space {

@@ -236,3 +236,36 @@ fn bench_reports_its_steps() {
     assert!(bench("Nope-v0", None, 10, 1, 0).is_err());
     let _ = make_with("CartPole-v1", None).unwrap();
 }
+
+#[test]
+fn step_into_agrees_with_step_and_checks_the_buffer() {
+    for (id, d) in [
+        ("CartPole-v1", None),
+        ("Acrobot-v1", None),
+        ("MountainCar-v0", None),
+        ("Pendulum-v1", None),
+        ("Pendulum-v1", Some(5)),
+    ] {
+        let mut a = make_with(id, d).unwrap();
+        let mut b = make_with(id, d).unwrap();
+        assert_eq!(a.reset(Some(4)), b.reset(Some(4)));
+        let dim = a.observation_space().dim();
+        let mut buf = vec![0.0f32; dim];
+        let mut short = vec![0.0f32; dim - 1];
+        for k in 0..600usize {
+            let act = match a.action_space() {
+                ovi_envs::Space::Discrete(n) => Action::Discrete(k * 7 % n),
+                _ => Action::Continuous(vec![(k as f32 * 0.37).sin() * 2.5]),
+            };
+            assert!(b.step_into(&act, &mut short).is_err(), "{id}: short buffer");
+            let s = a.step(&act).unwrap();
+            let o = b.step_into(&act, &mut buf).unwrap();
+            assert_eq!(o.with_obs(buf.clone()), s, "{id} step {k}");
+            if s.terminated || s.truncated {
+                assert!(b.step_into(&act, &mut buf).is_err());
+                a.reset(None);
+                b.reset(None);
+            }
+        }
+    }
+}

@@ -72,6 +72,44 @@ def to_env_action(env_id, disc, a):
     return int(a)
 
 
+MASK64 = (1 << 64) - 1
+
+
+def splitmix64(x):
+    """One splitmix64 output for counter x (mirrored in Rust's parity sweep)."""
+    z = (x + 0x9E3779B97F4A7C15) & MASK64
+    z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & MASK64
+    z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & MASK64
+    return z ^ (z >> 31)
+
+
+def sweep_action(env_id, disc, n_actions, seed, t):
+    x = splitmix64((seed << 20) ^ t)
+    if env_id == "Pendulum-v1" and not disc:
+        return float(np.float32((x >> 11) * 2.0**-53 * 5.0 - 2.5))
+    return x % n_actions
+
+
+def sweep(env_id, disc, seeds):
+    """Many seeded episodes with splitmix64 actions; one compact summary row each:
+    [seed, length, return, terminated, truncated, last obs bits...]."""
+    env = gym.make(env_id)
+    n = N_BINS if disc else int(getattr(env.action_space, "n", 0))
+    rows = []
+    for seed in seeds:
+        obs, _ = env.reset(seed=seed)
+        ret, t = 0.0, 0
+        while True:
+            a = sweep_action(env_id, disc, n, seed, t)
+            obs, r, te, tr, _ = env.step(to_env_action(env_id, disc, a))
+            ret += float(r)
+            t += 1
+            if te or tr:
+                rows.append([seed, t, ret, int(te), int(tr)] + bits(obs))
+                break
+    return rows
+
+
 def bits(obs):
     return [int(x) for x in np.asarray(obs, dtype=np.float32).view(np.uint32)]
 
@@ -123,7 +161,8 @@ CASES = [
 ]
 
 TRACE_SEEDS = [0, 1, 42, 2**40 + 3]
-STAT_SEEDS = list(range(300))  # the Rust test uses the same seeds and a disjoint set
+STAT_SEEDS = list(range(300))
+SWEEP_SEEDS = list(range(1000, 1400))  # the Rust test uses the same seeds and a disjoint set
 
 
 def main():
@@ -152,6 +191,7 @@ def main():
             "discretize": disc,
             "max_episode_steps": env.spec.max_episode_steps,
             "traces": traces,
+            "sweep": sweep(env_id, disc, SWEEP_SEEDS),
             "stat": {"policy": sname, "seeds": [STAT_SEEDS[0], STAT_SEEDS[-1] + 1],
                      **stats(returns(env_id, disc, sfn, STAT_SEEDS))},
         }
@@ -161,6 +201,8 @@ def main():
         n_steps = sum(len(e["actions"]) for t in traces for e in t["episodes"])
         ends = [("T" if e["terminated"][-1] else "") + ("t" if e["truncated"][-1] else "")
                 for t in traces for e in t["episodes"]]
+        sw = doc["sweep"]
+        print(f"{path.name}: sweep {len(sw)} episodes ({sum(r[3] for r in sw)} terminated, {sum(r[1] for r in sw)} steps)")
         print(f"{path.name}: {n_steps} steps, ends {ends}, stat {doc['stat']['mean']:.3f} ± {doc['stat']['se']:.3f}")
 
     # Vector env: Gymnasium's SyncVectorEnv in SAME_STEP autoreset mode.

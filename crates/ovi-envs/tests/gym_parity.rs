@@ -313,3 +313,76 @@ fn vec_env_same_step_matches_gymnasium_sync_vector_env() {
         }
     }
 }
+
+// ---- parity sweep: 400 seeds per environment, splitmix64 actions ----------------------
+fn splitmix64(x: u64) -> u64 {
+    let mut z = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+fn sweep_action(env: &dyn Env, seed: u64, t: u64) -> Action {
+    let x = splitmix64((seed << 20) ^ t);
+    match env.action_space() {
+        ovi_envs::Space::Discrete(n) => Action::Discrete((x % n as u64) as usize),
+        ovi_envs::Space::Box { .. } => {
+            Action::Continuous(vec![((x >> 11) as f64 * 2f64.powi(-53) * 5.0 - 2.5) as f32])
+        }
+    }
+}
+
+/// Every sweep episode: same length, same return (summed in the same order), same
+/// terminated/truncated, final observation within 1e-6.
+#[test]
+fn parity_sweep_over_many_seeds() {
+    for name in [
+        "classic_CartPole-v1.json",
+        "classic_Acrobot-v1.json",
+        "classic_MountainCar-v0.json",
+        "classic_Pendulum-v1.json",
+        "classic_Pendulum-v1_d11.json",
+    ] {
+        let doc = load(name);
+        let id = doc["env"].as_str().unwrap();
+        let disc = doc["discretize"].as_u64().map(|n| n as usize);
+        let mut env = make_with(id, disc).unwrap();
+        let rows = doc["sweep"].as_array().unwrap();
+        let mut steps = 0;
+        for row in rows {
+            let seed = row[0].as_u64().unwrap();
+            env.reset(Some(seed));
+            let (mut ret, mut t) = (0.0f64, 0u64);
+            let last = loop {
+                let s = env.step(&sweep_action(env.as_ref(), seed, t)).unwrap();
+                ret += s.reward;
+                t += 1;
+                if s.terminated || s.truncated {
+                    break s;
+                }
+            };
+            steps += t;
+            let ctx = format!("{name} sweep seed {seed}");
+            assert_eq!(t, row[1].as_u64().unwrap(), "{ctx}: length");
+            assert_eq!(ret, row[2].as_f64().unwrap(), "{ctx}: return");
+            assert_eq!(
+                last.terminated as u64,
+                row[3].as_u64().unwrap(),
+                "{ctx}: terminated"
+            );
+            assert_eq!(
+                last.truncated as u64,
+                row[4].as_u64().unwrap(),
+                "{ctx}: truncated"
+            );
+            for (k, x) in last.obs.iter().enumerate() {
+                let y = f32::from_bits(row[5 + k].as_u64().unwrap() as u32);
+                assert!((x - y).abs() <= 1e-6, "{ctx}: final obs {:?}", last.obs);
+            }
+        }
+        eprintln!(
+            "{name}: sweep of {} episodes ({steps} steps) matches",
+            rows.len()
+        );
+    }
+}

@@ -60,11 +60,11 @@ def envpool_rate(envpool, env_id, steps, num_envs):
     return iters * num_envs / (time.perf_counter() - t)
 
 
-def ours(steps, num_envs):
+def ours(env_id, steps, num_envs):
     cmd = ["cargo", "run", "--quiet", "--release", "-p", "ovi-envs", "--example", "bench_envs", "--",
-           str(steps), str(num_envs)] + ENVS
+           str(steps), str(num_envs), env_id]
     out = subprocess.run(cmd, cwd=ROOT, check=True, capture_output=True, text=True).stdout
-    return {d["env"]: d["steps_per_sec"] for d in map(json.loads, out.strip().splitlines())}
+    return json.loads(out.strip().splitlines()[-1])["steps_per_sec"]
 
 
 def main():
@@ -80,21 +80,23 @@ def main():
     # Build first so compilation is not timed.
     subprocess.run(["cargo", "build", "--quiet", "--release", "-p", "ovi-envs", "--example", "bench_envs"],
                    cwd=ROOT, check=True)
-    o1 = ours(args.ours_steps, 1)
     print(f"gymnasium {gym.__version__}, numpy {np.__version__}"
           + (f", envpool {envpool.__version__}" if envpool else ", envpool not installed") + "; one core (CPU 0)")
     hdr = f"{'env':16} {'ovi':>12} {'gym.make':>10} {'unwrapped':>10} {'ovi/gym':>8}"
     if envpool:
         hdr += f" {'envpool x1':>11} {'envpool x64':>12} {'ovi/ep1':>8} {'ovi/ep64':>9}"
     print(hdr)
+    # Per environment, ovi and the references run back to back, so load changes on a
+    # shared machine affect both sides of each ratio alike.
     for env_id in ENVS:
+        o = ours(env_id, args.ours_steps, 1)
         g = gym_rate(gym.make(env_id), args.gym_steps)
         gu = gym_rate(gym.make(env_id).unwrapped, args.gym_steps)
-        line = f"{env_id:16} {o1[env_id]:12.0f} {g:10.0f} {gu:10.0f} {o1[env_id] / g:7.0f}x"
+        line = f"{env_id:16} {o:12.0f} {g:10.0f} {gu:10.0f} {o / g:7.0f}x"
         if envpool:
             e1 = envpool_rate(envpool, env_id, args.gym_steps // 4, 1)
             e64 = envpool_rate(envpool, env_id, args.ours_steps // 5, 64)
-            line += f" {e1:11.0f} {e64:12.0f} {o1[env_id] / e1:7.0f}x {o1[env_id] / e64:8.1f}x"
+            line += f" {e1:11.0f} {e64:12.0f} {o / e1:7.0f}x {o / e64:8.1f}x"
         print(line, flush=True)
 
 

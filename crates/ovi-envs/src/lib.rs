@@ -102,7 +102,9 @@ pub enum EnvError {
 /// Gymnasium's environment contract.
 ///
 /// `reset(Some(seed))` reseeds the environment's generator exactly as Gymnasium's
-/// `env.reset(seed=seed)` does; `reset(None)` continues the current stream.
+/// `env.reset(seed=seed)` does; `reset(None)` continues the current stream. One deliberate
+/// difference: an environment that was never seeded starts from the stream of seed 0
+/// (Gymnasium would draw OS entropy), so runs without a seed are still reproducible.
 pub trait Env: Send {
     fn reset(&mut self, seed: Option<u64>) -> Vec<f32>;
     fn step(&mut self, action: &Action) -> Result<Step, EnvError>;
@@ -110,14 +112,10 @@ pub trait Env: Send {
     /// observation space's length) and returns the rest. [`VecEnv`] uses this; the
     /// built-in environments override it, and `step` calls it.
     fn step_into(&mut self, action: &Action, obs: &mut [f32]) -> Result<Outcome, EnvError> {
+        // Check the buffer before the environment moves, so an error changes nothing.
+        check_obs_len(obs, self.observation_space().dim())?;
         let s = self.step(action)?;
-        if obs.len() != s.obs.len() {
-            return Err(EnvError::Invalid(format!(
-                "step_into: observation buffer has length {}, the observation has {}",
-                obs.len(),
-                s.obs.len()
-            )));
-        }
+        check_obs_len(obs, s.obs.len())?;
         obs.copy_from_slice(&s.obs);
         Ok(Outcome {
             reward: s.reward,

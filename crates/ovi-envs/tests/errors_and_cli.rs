@@ -269,3 +269,62 @@ fn step_into_agrees_with_step_and_checks_the_buffer() {
         }
     }
 }
+
+#[test]
+fn never_seeded_envs_start_from_seed_zero() {
+    for id in list() {
+        assert_eq!(
+            make(id).unwrap().reset(None),
+            make(id).unwrap().reset(Some(0)),
+            "{id}"
+        );
+    }
+}
+
+/// An environment that implements only `step`, to exercise `Env::step_into`'s default.
+struct Counter(u32);
+impl ovi_envs::Env for Counter {
+    fn reset(&mut self, _seed: Option<u64>) -> Vec<f32> {
+        self.0 = 0;
+        vec![0.0, 0.0]
+    }
+    fn step(&mut self, _a: &Action) -> Result<ovi_envs::Step, EnvError> {
+        self.0 += 1;
+        Ok(ovi_envs::Step {
+            obs: vec![self.0 as f32, 1.0],
+            reward: 1.0,
+            terminated: false,
+            truncated: false,
+        })
+    }
+    fn observation_space(&self) -> ovi_envs::Space {
+        ovi_envs::Space::Box {
+            low: vec![0.0; 2],
+            high: vec![9.0; 2],
+        }
+    }
+    fn action_space(&self) -> ovi_envs::Space {
+        ovi_envs::Space::Discrete(1)
+    }
+    fn id(&self) -> &str {
+        "Counter"
+    }
+}
+
+#[test]
+fn default_step_into_checks_the_buffer_before_stepping() {
+    use ovi_envs::Env;
+    let mut c = Counter(0);
+    c.reset(None);
+    assert!(c.step_into(&Action::Discrete(0), &mut [0.0; 3]).is_err());
+    let mut buf = [0.0; 2];
+    c.step_into(&Action::Discrete(0), &mut buf).unwrap();
+    assert_eq!(buf, [1.0, 1.0], "the failed call did not step");
+    // A VecEnv over custom environments works through the default too.
+    let mut v = VecEnv::from_envs(vec![Box::new(Counter(0)), Box::new(Counter(0))]).unwrap();
+    v.reset(Some(1));
+    assert_eq!(
+        v.step_discrete(&[0, 0]).unwrap().obs,
+        vec![1.0, 1.0, 1.0, 1.0]
+    );
+}

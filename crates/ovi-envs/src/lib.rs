@@ -13,6 +13,23 @@
 //!
 //! Observations are `f32`, as Gymnasium returns them; environments keep their internal
 //! state at Gymnasium's precision (usually `f64`).
+//!
+//! ```
+//! use ovi_envs::{make, make_discretized, Action, VecEnv};
+//! let mut env = make("CartPole-v1").unwrap();
+//! let obs = env.reset(Some(42)); // bit-identical to gym.make("CartPole-v1").reset(seed=42)
+//! let step = env.step(&Action::Discrete(1)).unwrap();
+//! assert_eq!(obs.len(), 4);
+//! assert!(!step.terminated);
+//! let mut pendulum = make_discretized("Pendulum-v1", 11).unwrap(); // the paper's Pendulum
+//! pendulum.reset(Some(0));
+//! pendulum.step(&Action::Discrete(10)).unwrap(); // torque +2.0
+//! let mut venv = VecEnv::new("Acrobot-v1", None, 8).unwrap(); // env i seeded with 7 + i
+//! let first = venv.reset(Some(7));
+//! let out = venv.step_discrete(&[0; 8]).unwrap(); // same-step autoreset, final_obs kept
+//! assert_eq!(first.len(), 8 * 6);
+//! assert_eq!(out.obs.len(), 8 * 6);
+//! ```
 
 use thiserror::Error;
 

@@ -1,0 +1,164 @@
+//! Reads a PyTorch zip-format checkpoint (`torch.save` since 1.6) holding a state dict
+//! of `f32` tensors: `<prefix>/data.pkl` describes the dict, `<prefix>/data/<key>` hold
+//! the raw little-endian storages.
+
+use std::io::{Cursor, Read};
+
+use crate::error::{Result, Sb3Error};
+use crate::pickle::{self, TensorRef, Value};
+
+/// One named tensor of a state dict, materialised as contiguous row-major `f32`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Tensor {
+    pub shape: Vec<usize>,
+    pub data: Vec<f32>,
+}
+
+/// Reads every tensor of a `torch.save`d state dict, in the dict's order.
+/// `archive` names the checkpoint in errors (e.g. `policy.pth`).
+pub fn read_state_dict(bytes: &[u8], archive: &str) -> Result<Vec<(String, Tensor)>> {
+    let mut zip = zip::ZipArchive::new(Cursor::new(bytes)).map_err(|source| Sb3Error::Zip {
+        archive: archive.to_string(),
+        source,
+    })?;
+    // The top folder is whatever name torch chose (`archive`, or the file stem).
+    let pkl_name = zip
+        .file_names()
+        .filter_map(|n| n.ok().map(|n| n.into_owned()))
+        .find(|n| n == "data.pkl" || n.ends_with("/data.pkl"))
+        .ok_or_else(|| Sb3Error::MissingEntry {
+            archive: archive.to_string(),
+            entry: "<prefix>/data.pkl".to_string(),
+        })?;
+    let prefix = &pkl_name[..pkl_name.len() - "data.pkl".len()];
+    if let Some(order) = read_entry_opt(&mut zip, &format!("{prefix}byteorder"), archive)? {
+        if order.trim_ascii() != b"little" {
+            return Err(Sb3Error::Unsupported(format!(
+                "{archive}: byteorder {:?} (only little-endian)",
+                String::from_utf8_lossy(&order)
+            )));
+        }
+    }
+    let pkl = read_entry(&mut zip, &pkl_name, archive)?;
+    let entry_label = format!("{archive}/{pkl_name}");
+    let root = pickle::load(&pkl, &entry_label)?;
+    let Value::Dict(items) = root else {
+        return Err(Sb3Error::Pickle {
+            entry: entry_label,
+            offset: pkl.len(),
+            msg: "top-level object is not a dict (not a state dict)".into(),
+        });
+    };
+    let mut out = Vec::with_capacity(items.len());
+    for (k, v) in items {
+        let Value::Str(name) = k else {
+            return Err(Sb3Error::Layout(format!(
+                "{entry_label}: state dict key is not a string: {k:?}"
+            )));
+        };
+        let Value::Tensor(t) = v else {
+            return Err(Sb3Error::Tensor {
+                name,
+                msg: "value is not a tensor".into(),
+            });
+        };
+        let storage = read_entry(&mut zip, &format!("{prefix}data/{}", t.key), archive)?;
+        let tensor = materialise(&name, &t, &storage)?;
+        out.push((name, tensor));
+    }
+    Ok(out)
+}
+
+fn read_entry_opt<R: Read + std::io::Seek>(
+    zip: &mut zip::ZipArchive<R>,
+    name: &str,
+    archive: &str,
+) -> Result<Option<Vec<u8>>> {
+    let mut f = match zip.by_name(name) {
+        Ok(f) => f,
+        Err(zip::result::ZipError::FileNotFound) => return Ok(None),
+        Err(source) => {
+            return Err(Sb3Error::Zip {
+                archive: format!("{archive} (entry {name})"),
+                source,
+            })
+        }
+    };
+    // The declared size is only a hint (it comes from the file), so cap the reservation.
+    let mut buf = Vec::with_capacity((f.size() as usize).min(1 << 24));
+    f.read_to_end(&mut buf).map_err(|e| Sb3Error::Zip {
+        archive: format!("{archive} (entry {name})"),
+        source: e.into(),
+    })?;
+    Ok(Some(buf))
+}
+
+/// Reads one archive entry fully.
+pub(crate) fn read_entry<R: Read + std::io::Seek>(
+    zip: &mut zip::ZipArchive<R>,
+    name: &str,
+    archive: &str,
+) -> Result<Vec<u8>> {
+    read_entry_opt(zip, name, archive)?.ok_or_else(|| Sb3Error::MissingEntry {
+        archive: archive.to_string(),
+        entry: name.to_string(),
+    })
+}
+
+fn materialise(name: &str, t: &TensorRef, storage: &[u8]) -> Result<Tensor> {
+    let terr = |msg: String| Sb3Error::Tensor {
+        name: name.to_string(),
+        msg,
+    };
+    if t.dtype != "FloatStorage" {
+        return Err(terr(format!(
+            "dtype {} is not supported (only float32 / FloatStorage)",
+            t.dtype
+        )));
+    }
+    if storage.len() as u64 != t.storage_numel.saturating_mul(4) {
+        return Err(terr(format!(
+            "storage {} has {} bytes, the pickle declares {} float32 elements",
+            t.key,
+            storage.len(),
+            t.storage_numel
+        )));
+    }
+    let mut numel: u64 = 1;
+    for &d in &t.size {
+        numel = numel
+            .checked_mul(d)
+            .ok_or_else(|| terr("element count overflows".into()))?;
+    }
+    // Row-major contiguity: stride[i] == product of size[i+1..] (dims of size 1 may
+    // carry any stride, as PyTorch allows).
+    let mut expect: u64 = 1;
+    for (&d, &s) in t.size.iter().zip(&t.stride).rev() {
+        if d != 1 && s != expect {
+            return Err(terr(format!(
+                "non-contiguous tensor (size {:?}, stride {:?})",
+                t.size, t.stride
+            )));
+        }
+        expect = expect.saturating_mul(d);
+    }
+    let end = t
+        .offset
+        .checked_add(numel)
+        .filter(|&e| e <= t.storage_numel)
+        .ok_or_else(|| {
+            terr(format!(
+                "offset {} + {} elements exceeds storage of {}",
+                t.offset, numel, t.storage_numel
+            ))
+        })?;
+    let bytes = &storage[(t.offset * 4) as usize..(end * 4) as usize];
+    let data = bytes
+        .chunks_exact(4)
+        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+        .collect();
+    Ok(Tensor {
+        shape: t.size.iter().map(|&d| d as usize).collect(),
+        data,
+    })
+}

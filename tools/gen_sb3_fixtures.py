@@ -89,7 +89,8 @@ ppo_cartpole = m
 
 # 2. A2C, relu, different pi/vf widths, Acrobot.
 m = A2C("MlpPolicy", "Acrobot-v1", n_steps=8,
-        policy_kwargs=dict(net_arch=dict(pi=[8, 6], vf=[5]), activation_fn=nn.ReLU),
+        policy_kwargs=dict(net_arch=dict(pi=[8, 6], vf=[5]), activation_fn=nn.ReLU,
+                           ortho_init=False),  # PyTorch default init: O(1) logits
         seed=2, device="cpu")
 m.learn(16)
 p = os.path.join(OUT, "a2c_acrobot_relu.zip")

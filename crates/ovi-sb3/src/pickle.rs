@@ -8,7 +8,14 @@
 //! [`Value::Object`], so a hostile pickle can at worst produce an error.
 //!
 //! Every length read from the stream is checked against the bytes that remain before
-//! anything is allocated, so truncated or bit-flipped input fails cleanly.
+//! anything is allocated, so truncated or bit-flipped input fails cleanly; nesting depth
+//! and the total size of memo copies are bounded, so hostile input cannot exhaust the
+//! stack or memory.
+//!
+//! Limitation: the memo holds copies, not shared references, so a container mutated
+//! after it was memoised is not seen through later `BINGET`s. `torch.save` never relies
+//! on that for the state dict itself (it memoises the `OrderedDict` class, strings,
+//! storages and finished tuples).
 
 use crate::error::{Result, Sb3Error};
 
@@ -58,17 +65,37 @@ pub struct TensorRef {
     pub stride: Vec<u64>,
 }
 
-/// Upper bound on memo entries and stack depth: state dicts have a few hundred
+/// Upper bound on stack length and mark count: state dicts have a few hundred
 /// objects, so a much larger count means a malformed or hostile stream.
 const LIMIT: usize = 1 << 20;
+/// Maximum nesting of containers. Real state dicts nest 4 deep; a bound keeps the
+/// recursive `Drop`/`Clone` of [`Value`] from overflowing the stack on hostile input.
+const MAX_DEPTH: u32 = 64;
+/// Total nodes `BINGET`/`DUP` may copy. Copies are by value (no sharing), so without a
+/// budget a few kilobytes of memo re-use could build an exponentially large tree.
+const CLONE_BUDGET: usize = 1 << 20;
+
+/// A stack or memo slot: the value and its nesting depth (1 for a scalar).
+type Slot = (Value, u32);
 
 struct Vm<'a> {
     data: &'a [u8],
     pos: usize,
     entry: &'a str,
-    stack: Vec<Value>,
+    stack: Vec<Slot>,
     marks: Vec<usize>,
-    memo: Vec<Option<Value>>,
+    memo: std::collections::HashMap<usize, Slot>,
+    clone_budget: usize,
+}
+
+/// Number of nodes in `v` (its depth is bounded by `MAX_DEPTH`, so recursion is safe).
+fn nodes(v: &Value) -> usize {
+    match v {
+        Value::Tuple(xs) | Value::List(xs) => 1 + xs.iter().map(nodes).sum::<usize>(),
+        Value::Dict(kv) => 1 + kv.iter().map(|(k, v)| nodes(k) + nodes(v)).sum::<usize>(),
+        Value::Object { callable, args } => 1 + nodes(callable) + nodes(args),
+        _ => 1,
+    }
 }
 
 /// Runs the pickle in `data` and returns the value `STOP` leaves on the stack.
@@ -80,7 +107,8 @@ pub fn load(data: &[u8], entry: &str) -> Result<Value> {
         entry,
         stack: Vec::new(),
         marks: Vec::new(),
-        memo: Vec::new(),
+        memo: std::collections::HashMap::new(),
+        clone_budget: CLONE_BUDGET,
     };
     vm.run()
 }
@@ -148,16 +176,29 @@ impl<'a> Vm<'a> {
         }
     }
 
+    /// Pushes a scalar (depth 1).
     fn push(&mut self, v: Value) -> Result<()> {
+        self.push_slot((v, 1))
+    }
+
+    fn push_slot(&mut self, s: Slot) -> Result<()> {
         if self.stack.len() >= LIMIT {
             return self.err("stack too deep");
         }
-        self.stack.push(v);
+        if s.1 > MAX_DEPTH {
+            return self.err(format!("containers nested deeper than {MAX_DEPTH}"));
+        }
+        self.stack.push(s);
         Ok(())
     }
 
-    fn pop(&mut self) -> Result<Value> {
-        // A pop must not reach below the innermost mark.
+    /// Pushes a container built from children of the given slots' depths.
+    fn push_built(&mut self, v: Value, child_depth: u32) -> Result<()> {
+        self.push_slot((v, child_depth + 1))
+    }
+
+    fn pop_slot(&mut self) -> Result<Slot> {
+        // A pop must not reach below the innermost mark (as CPython's fence).
         let floor = self.marks.last().copied().unwrap_or(0);
         if self.stack.len() <= floor {
             return self.err("stack underflow");
@@ -168,7 +209,11 @@ impl<'a> Vm<'a> {
         }
     }
 
-    fn top_mut(&mut self) -> Result<&mut Value> {
+    fn pop(&mut self) -> Result<Value> {
+        Ok(self.pop_slot()?.0)
+    }
+
+    fn top_mut(&mut self) -> Result<&mut Slot> {
         let floor = self.marks.last().copied().unwrap_or(0);
         if self.stack.len() <= floor {
             return self.err("stack underflow");
@@ -177,32 +222,48 @@ impl<'a> Vm<'a> {
         Ok(&mut self.stack[n - 1])
     }
 
-    /// Pops everything above the innermost mark, and the mark.
-    fn pop_mark(&mut self) -> Result<Vec<Value>> {
+    /// Pops everything above the innermost mark, and the mark; also returns the
+    /// deepest popped depth.
+    fn pop_mark(&mut self) -> Result<(Vec<Value>, u32)> {
         match self.marks.pop() {
-            Some(m) if m <= self.stack.len() => Ok(self.stack.split_off(m)),
+            Some(m) if m <= self.stack.len() => {
+                let slots = self.stack.split_off(m);
+                let d = slots.iter().map(|s| s.1).max().unwrap_or(0);
+                Ok((slots.into_iter().map(|s| s.0).collect(), d))
+            }
             _ => self.err("no MARK on the stack"),
         }
     }
 
-    fn memo_put(&mut self, idx: usize) -> Result<()> {
-        if idx >= LIMIT {
-            return self.err(format!("memo index {idx} too large"));
+    /// Copies a slot, charging the clone budget.
+    fn copy(&mut self, s: &Slot) -> Result<Slot> {
+        let n = nodes(&s.0);
+        if n > self.clone_budget {
+            return self.err("memo/DUP copies exceed the size budget");
         }
-        let v = match self.stack.last() {
-            Some(v) => v.clone(),
+        self.clone_budget -= n;
+        Ok(s.clone())
+    }
+
+    fn memo_put(&mut self, idx: usize) -> Result<()> {
+        if self.memo.len() >= LIMIT {
+            return self.err("too many memo entries");
+        }
+        let s = match self.stack.last() {
+            Some(s) => s.clone(),
             None => return self.err("memoize on empty stack"),
         };
-        if self.memo.len() <= idx {
-            self.memo.resize(idx + 1, None);
-        }
-        self.memo[idx] = Some(v);
+        let s = self.copy(&s)?;
+        self.memo.insert(idx, s);
         Ok(())
     }
 
     fn memo_get(&mut self, idx: usize) -> Result<()> {
-        match self.memo.get(idx).cloned().flatten() {
-            Some(v) => self.push(v),
+        match self.memo.get(&idx).cloned() {
+            Some(s) => {
+                let s = self.copy(&s)?;
+                self.push_slot(s)
+            }
             None => self.err(format!("memo index {idx} not set")),
         }
     }
@@ -303,26 +364,29 @@ impl<'a> Vm<'a> {
                 b'}' => self.push(Value::Dict(Vec::new()))?,
                 b']' => self.push(Value::List(Vec::new()))?,
                 b't' => {
-                    let items = self.pop_mark()?;
-                    self.push(Value::Tuple(items))?
+                    let (items, d) = self.pop_mark()?;
+                    self.push_built(Value::Tuple(items), d)?
                 }
                 b'l' => {
-                    let items = self.pop_mark()?;
-                    self.push(Value::List(items))?
+                    let (items, d) = self.pop_mark()?;
+                    self.push_built(Value::List(items), d)?
                 }
                 b'd' => {
-                    let items = self.pop_mark()?;
-                    let d = self.pairs(items)?;
-                    self.push(Value::Dict(d))?
+                    let (items, d) = self.pop_mark()?;
+                    let kv = self.pairs(items)?;
+                    self.push_built(Value::Dict(kv), d)?
                 }
                 0x85..=0x87 => {
                     let n = (op - 0x84) as usize;
                     let mut items = Vec::with_capacity(n);
+                    let mut d = 0;
                     for _ in 0..n {
-                        items.push(self.pop()?);
+                        let s = self.pop_slot()?;
+                        d = d.max(s.1);
+                        items.push(s.0);
                     }
                     items.reverse();
-                    self.push(Value::Tuple(items))?
+                    self.push_built(Value::Tuple(items), d)?
                 }
                 b'q' => {
                     let i = self.u8()? as usize;
@@ -366,20 +430,18 @@ impl<'a> Vm<'a> {
                     let v = self.persistent(pid)?;
                     self.push(v)?
                 }
-                b'R' => {
-                    let args = self.pop()?;
-                    let callable = self.pop()?;
+                b'R' | 0x81 => {
+                    // REDUCE, or NEWOBJ (cls.__new__(cls, *args)): both kept symbolic
+                    // unless they are one of the few torch/collections calls we know.
+                    let (args, da) = self.pop_slot()?;
+                    let (callable, dc) = self.pop_slot()?;
                     let v = self.reduce(callable, args)?;
-                    self.push(v)?
-                }
-                0x81 => {
-                    // NEWOBJ: cls.__new__(cls, *args), kept symbolic.
-                    let args = self.pop()?;
-                    let cls = self.pop()?;
-                    self.push(Value::Object {
-                        callable: Box::new(cls),
-                        args: Box::new(args),
-                    })?
+                    let d = if matches!(v, Value::Object { .. }) {
+                        da.max(dc)
+                    } else {
+                        0
+                    };
+                    self.push_built(v, d)?
                 }
                 b'b' => {
                     // BUILD: setstate on an object; state dicts get `_metadata` this way,
@@ -388,29 +450,30 @@ impl<'a> Vm<'a> {
                     self.top_mut()?;
                 }
                 b's' => {
-                    let v = self.pop()?;
-                    let k = self.pop()?;
-                    self.dict_insert(vec![(k, v)])?
+                    let (v, dv) = self.pop_slot()?;
+                    let (k, dk) = self.pop_slot()?;
+                    self.dict_insert(vec![(k, v)], dv.max(dk))?
                 }
                 b'u' => {
-                    let items = self.pop_mark()?;
+                    let (items, d) = self.pop_mark()?;
                     let pairs = self.pairs(items)?;
-                    self.dict_insert(pairs)?
+                    self.dict_insert(pairs, d)?
                 }
                 b'a' => {
-                    let v = self.pop()?;
-                    self.list_extend(vec![v])?
+                    let (v, d) = self.pop_slot()?;
+                    self.list_extend(vec![v], d)?
                 }
                 b'e' => {
-                    let items = self.pop_mark()?;
-                    self.list_extend(items)?
+                    let (items, d) = self.pop_mark()?;
+                    self.list_extend(items, d)?
                 }
                 b'0' => {
                     self.pop()?;
                 }
                 b'2' => {
-                    let v = self.top_mut()?.clone();
-                    self.push(v)?
+                    let s = self.top_mut()?.clone();
+                    let s = self.copy(&s)?;
+                    self.push_slot(s)?
                 }
                 _ => return self.err(format!("unsupported opcode 0x{op:02x}")),
             }
@@ -418,7 +481,7 @@ impl<'a> Vm<'a> {
     }
 
     fn pairs(&self, items: Vec<Value>) -> Result<Vec<(Value, Value)>> {
-        if items.len() % 2 != 0 {
+        if !items.len().is_multiple_of(2) {
             return self.err("odd number of items for a dict");
         }
         let mut out = Vec::with_capacity(items.len() / 2);
@@ -429,8 +492,19 @@ impl<'a> Vm<'a> {
         Ok(out)
     }
 
-    fn dict_insert(&mut self, pairs: Vec<(Value, Value)>) -> Result<()> {
-        match self.top_mut()? {
+    /// Grows the container on top of the stack by children of depth `child_depth`.
+    fn deepen(&mut self, child_depth: u32) -> Result<()> {
+        let top = self.top_mut()?;
+        top.1 = top.1.max(child_depth + 1);
+        if top.1 > MAX_DEPTH {
+            return self.err(format!("containers nested deeper than {MAX_DEPTH}"));
+        }
+        Ok(())
+    }
+
+    fn dict_insert(&mut self, pairs: Vec<(Value, Value)>, child_depth: u32) -> Result<()> {
+        self.deepen(child_depth)?;
+        match &mut self.top_mut()?.0 {
             Value::Dict(d) => {
                 for (k, v) in pairs {
                     // Later keys replace earlier ones, as in Python.
@@ -448,8 +522,9 @@ impl<'a> Vm<'a> {
         }
     }
 
-    fn list_extend(&mut self, items: Vec<Value>) -> Result<()> {
-        match self.top_mut()? {
+    fn list_extend(&mut self, items: Vec<Value>, child_depth: u32) -> Result<()> {
+        self.deepen(child_depth)?;
+        match &mut self.top_mut()?.0 {
             Value::List(l) => {
                 l.extend(items);
                 Ok(())
@@ -581,6 +656,24 @@ mod tests {
                 name: "ActorCriticPolicy".into()
             }
         );
+    }
+
+    #[test]
+    fn hostile_nesting_and_blowup_are_errors() {
+        let mut deep = b"\x80\x02".to_vec();
+        deep.extend(std::iter::repeat_n(b']', 100));
+        deep.extend(std::iter::repeat_n(b'a', 99));
+        deep.push(b'.');
+        assert!(matches!(load(&deep, "t"), Err(Sb3Error::Pickle { .. })));
+
+        // x = []; 40 times: x = x_copy + [x_copy] — doubles the tree each time.
+        let mut blow = b"\x80\x02]q\x00".to_vec();
+        for _ in 0..40 {
+            blow.extend_from_slice(b"h\x00h\x00aq\x00");
+        }
+        blow.push(b'.');
+        let e = load(&blow, "t").unwrap_err().to_string();
+        assert!(e.contains("budget"), "{e}");
     }
 
     #[test]

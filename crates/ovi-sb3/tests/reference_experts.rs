@@ -1,0 +1,54 @@
+//! The paper authors' experts (SB3 1.7, gym 0.21), read from `shared/reference/experts/`
+//! beside the workspace. They are never copied into the repo; when the folder is
+//! absent these tests print a note and pass without checking anything.
+
+use std::path::PathBuf;
+
+use ovi_sb3::{load_sb3_zip, Activation, Layout, Sb3Algo};
+
+fn expert(name: &str) -> Option<PathBuf> {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/reference/experts")
+        .join(name);
+    if p.exists() {
+        Some(p)
+    } else {
+        eprintln!("note: {} absent; skipping", p.display());
+        None
+    }
+}
+
+#[test]
+fn ppo_experts_use_the_sb3_1x_shared_trunk() {
+    for (f, obs_dim, n_actions) in [("ppo_CartPole_v1.zip", 4, 2), ("ppo_Acrobot_v1.zip", 6, 3)] {
+        let Some(p) = expert(f) else { continue };
+        let m = load_sb3_zip(&p).unwrap();
+        assert_eq!(m.algo, Sb3Algo::Ppo, "{f}");
+        assert_eq!(m.layout, Layout::Shared { n_shared: 2 }, "{f}");
+        assert_eq!(m.activation, Activation::Tanh, "{f}");
+        assert_eq!((m.obs_dim, m.n_actions), (obs_dim, n_actions), "{f}");
+        let dims: Vec<_> = m.policy.iter().map(|l| l.out_dim).collect();
+        assert_eq!(dims, [64, 64, n_actions], "{f}");
+        assert_eq!(m.metadata["sb3_version"], "1.7.0", "{f}");
+        assert_eq!(m.metadata["gamma"], 0.99, "{f}");
+        let z = m.action_logits(&vec![0.1; obs_dim]).unwrap();
+        assert!(
+            z.iter().all(|v| v.is_finite()) && m.value(&vec![0.1; obs_dim]).unwrap().is_finite()
+        );
+    }
+}
+
+#[test]
+fn dqn_expert_is_a_plain_q_net() {
+    let Some(p) = expert("dqn_MountainCar_v0.zip") else {
+        return;
+    };
+    let m = load_sb3_zip(&p).unwrap();
+    assert_eq!(m.algo, Sb3Algo::Dqn);
+    assert_eq!(m.layout, Layout::Separate);
+    assert_eq!(m.activation, Activation::Tanh);
+    assert_eq!((m.obs_dim, m.n_actions), (2, 3));
+    assert!(m.value.is_none());
+    let dims: Vec<_> = m.policy.iter().map(|l| l.out_dim).collect();
+    assert_eq!(dims, [64, 64, 3]);
+}

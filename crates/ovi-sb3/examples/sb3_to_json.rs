@@ -1,9 +1,13 @@
-//! Imports an SB3 zip and writes the neutral model as JSON (weights included), so the
-//! import can be checked end to end outside Rust (see tools/eval_sb3_import.py).
+//! Imports an SB3 zip and writes the neutral model as JSON (weights included), plus a
+//! probe: outputs of this crate's own forward pass on 256 fixed pseudo-random
+//! observations in [-2, 2), so the import can be checked end to end against PyTorch
+//! (see tools/eval_sb3_import.py).
 //!
 //!     cargo run -p ovi-sb3 --example sb3_to_json -- MODEL.zip OUT.json
 
 use std::process::ExitCode;
+
+use serde_json::json;
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().collect();
@@ -11,40 +15,38 @@ fn main() -> ExitCode {
         eprintln!("usage: sb3_to_json MODEL.zip OUT.json");
         return ExitCode::from(2);
     }
-    let model = match ovi_sb3::load_sb3_zip(&args[1]) {
-        Ok(m) => m,
+    match run(&args[1], &args[2]) {
+        Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e}");
-            return ExitCode::FAILURE;
+            ExitCode::FAILURE
         }
-    };
-    let dims = |ls: &[ovi_sb3::DenseLayer]| {
-        ls.iter()
-            .map(|l| format!("{}->{}", l.in_dim, l.out_dim))
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
-    eprintln!(
-        "{}: algo {:?}, layout {:?}, obs_dim {}, n_actions {}, activation {:?}\n  policy [{}]\n  value  [{}]",
-        args[1],
-        model.algo,
-        model.layout,
-        model.obs_dim,
-        model.n_actions,
-        model.activation,
-        dims(&model.policy),
-        model.value.as_deref().map(dims).unwrap_or_default()
-    );
-    let json = match serde_json::to_string(&model) {
-        Ok(j) => j,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::FAILURE;
-        }
-    };
-    if let Err(e) = std::fs::write(&args[2], json) {
-        eprintln!("error: cannot write {}: {e}", args[2]);
-        return ExitCode::FAILURE;
     }
-    ExitCode::SUCCESS
+}
+
+fn run(input: &str, output: &str) -> Result<(), Box<dyn std::error::Error>> {
+    let model = ovi_sb3::load_sb3_zip(input)?;
+    eprintln!("{input}: {}", model.summary());
+    let mut state = 0x2545_f491_4f6c_dd1du64;
+    let mut uniform = || {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        -2.0 + 4.0 * ((state >> 40) as f32 / (1u64 << 24) as f32)
+    };
+    let (mut obs, mut out, mut val) = (Vec::new(), Vec::new(), Vec::new());
+    for _ in 0..256 {
+        let o: Vec<f32> = (0..model.obs_dim).map(|_| uniform()).collect();
+        out.push(model.action_logits(&o)?);
+        if model.value.is_some() {
+            val.push(model.value(&o)?);
+        }
+        obs.push(o);
+    }
+    let doc = json!({
+        "model": model,
+        "probe": { "obs": obs, "out": out, "value": val },
+    });
+    std::fs::write(output, serde_json::to_string(&doc)?)?;
+    Ok(())
 }

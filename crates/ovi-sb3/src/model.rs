@@ -121,6 +121,40 @@ impl Sb3Model {
         self.run(&self.policy, obs)
     }
 
+    /// One line per head, e.g. `policy 4->64->64->2 (tanh)`, for CLI output.
+    pub fn summary(&self) -> String {
+        let dims = |ls: &[DenseLayer]| {
+            let mut s = ls.first().map(|l| l.in_dim.to_string()).unwrap_or_default();
+            for l in ls {
+                s += &format!("->{}", l.out_dim);
+            }
+            s
+        };
+        let mut s = format!(
+            "{:?} {}: obs_dim {}, {} actions, {:?}, layout {:?}\n  {} {}",
+            self.algo,
+            self.metadata
+                .get("sb3_version")
+                .and_then(Json::as_str)
+                .map(|v| format!("(SB3 {v})"))
+                .unwrap_or_default(),
+            self.obs_dim,
+            self.n_actions,
+            self.activation,
+            self.layout,
+            if self.algo == Sb3Algo::Dqn {
+                "q_net "
+            } else {
+                "policy"
+            },
+            dims(&self.policy)
+        );
+        if let Some(v) = &self.value {
+            s += &format!("\n  value  {}", dims(v));
+        }
+        s
+    }
+
     /// Deterministic action, as SB3's `predict(deterministic=True)`: the first index of
     /// the largest logit / Q-value.
     pub fn greedy_action(&self, obs: &[f32]) -> Result<usize> {

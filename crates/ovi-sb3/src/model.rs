@@ -208,7 +208,7 @@ pub fn load_sb3_bytes(bytes: &[u8], label: &str) -> Result<Sb3Model> {
         source,
     })?;
     let data_bytes = torch::read_entry(&mut zip, "data", label)?;
-    let data: Json = serde_json::from_slice(&data_bytes)?;
+    let data: Json = serde_json::from_slice(&python_json_to_strict(&data_bytes))?;
     let Json::Object(data) = data else {
         return Err(field_err("data", "top level is not a JSON object"));
     };
@@ -394,6 +394,46 @@ pub fn load_sb3_bytes(bytes: &[u8], label: &str) -> Result<Sb3Model> {
         layout,
         metadata,
     })
+}
+
+/// Python's `json.dumps` (which SB3 uses) writes `NaN`, `Infinity` and `-Infinity` for
+/// non-finite floats; strict JSON has no such tokens. Outside strings, replace them by
+/// `null` so such a `data` still parses (the affected fields become null metadata).
+fn python_json_to_strict(b: &[u8]) -> std::borrow::Cow<'_, [u8]> {
+    if !b.windows(3).any(|w| w == b"NaN" || w == b"Inf") {
+        return std::borrow::Cow::Borrowed(b);
+    }
+    let mut out = Vec::with_capacity(b.len());
+    let (mut i, mut in_str) = (0, false);
+    while i < b.len() {
+        let c = b[i];
+        if in_str {
+            out.push(c);
+            if c == b'\\' && i + 1 < b.len() {
+                out.push(b[i + 1]);
+                i += 1;
+            } else if c == b'"' {
+                in_str = false;
+            }
+            i += 1;
+            continue;
+        }
+        let rest = &b[i..];
+        if let Some(tok) = [&b"-Infinity"[..], b"Infinity", b"NaN"]
+            .into_iter()
+            .find(|t| rest.starts_with(t))
+        {
+            out.extend_from_slice(b"null");
+            i += tok.len();
+            continue;
+        }
+        if c == b'"' {
+            in_str = true;
+        }
+        out.push(c);
+        i += 1;
+    }
+    std::borrow::Cow::Owned(out)
 }
 
 fn field_err(field: &str, msg: &str) -> Sb3Error {
@@ -593,4 +633,19 @@ fn check_chain(which: &str, layers: &[DenseLayer], obs_dim: usize) -> Result<()>
         d = l.out_dim;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn python_non_finite_floats_become_null() {
+        let src = br#"{"a": NaN, "b": [Infinity, -Infinity], "c": "NaN \" Infinity", "d": 1}"#;
+        let v: Json = serde_json::from_slice(&python_json_to_strict(src)).unwrap();
+        assert_eq!(
+            v,
+            serde_json::json!({"a": null, "b": [null, null], "c": "NaN \" Infinity", "d": 1})
+        );
+    }
 }

@@ -38,8 +38,12 @@ pub enum Sb3Error {
         msg: String,
     },
     /// A tensor could not be materialised (dtype, bounds, strides).
-    #[error("tensor `{name}`: {msg}")]
-    Tensor { name: String, msg: String },
+    #[error("{archive}: tensor `{name}`: {msg}")]
+    Tensor {
+        archive: String,
+        name: String,
+        msg: String,
+    },
     /// The state dict does not have a layout this crate knows (missing or extra
     /// parameters, inconsistent shapes).
     #[error("unknown tensor layout: {0}")]

@@ -58,12 +58,17 @@ pub fn read_state_dict(bytes: &[u8], archive: &str) -> Result<Vec<(String, Tenso
         };
         let Value::Tensor(t) = v else {
             return Err(Sb3Error::Tensor {
+                archive: archive.to_string(),
                 name,
                 msg: "value is not a tensor".into(),
             });
         };
         let storage = read_entry(&mut zip, &format!("{prefix}data/{}", t.key), archive)?;
-        let tensor = materialise(&name, &t, &storage)?;
+        let tensor = materialise(&t, &storage).map_err(|msg| Sb3Error::Tensor {
+            archive: archive.to_string(),
+            name: name.clone(),
+            msg,
+        })?;
         out.push((name, tensor));
     }
     Ok(out)
@@ -105,40 +110,38 @@ pub(crate) fn read_entry<R: Read + std::io::Seek>(
     })
 }
 
-fn materialise(name: &str, t: &TensorRef, storage: &[u8]) -> Result<Tensor> {
-    let terr = |msg: String| Sb3Error::Tensor {
-        name: name.to_string(),
-        msg,
-    };
+/// Checks `t` against its storage bytes and copies it out; errors are messages that
+/// the caller wraps with the tensor's name.
+fn materialise(t: &TensorRef, storage: &[u8]) -> std::result::Result<Tensor, String> {
     if t.dtype != "FloatStorage" {
-        return Err(terr(format!(
+        return Err(format!(
             "dtype {} is not supported (only float32 / FloatStorage)",
             t.dtype
-        )));
+        ));
     }
     if storage.len() as u64 != t.storage_numel.saturating_mul(4) {
-        return Err(terr(format!(
+        return Err(format!(
             "storage {} has {} bytes, the pickle declares {} float32 elements",
             t.key,
             storage.len(),
             t.storage_numel
-        )));
+        ));
     }
     let mut numel: u64 = 1;
     for &d in &t.size {
         numel = numel
             .checked_mul(d)
-            .ok_or_else(|| terr("element count overflows".into()))?;
+            .ok_or_else(|| "element count overflows".to_string())?;
     }
     // Row-major contiguity: stride[i] == product of size[i+1..] (dims of size 1 may
     // carry any stride, as PyTorch allows).
     let mut expect: u64 = 1;
     for (&d, &s) in t.size.iter().zip(&t.stride).rev() {
         if d != 1 && s != expect {
-            return Err(terr(format!(
+            return Err(format!(
                 "non-contiguous tensor (size {:?}, stride {:?})",
                 t.size, t.stride
-            )));
+            ));
         }
         expect = expect.saturating_mul(d);
     }
@@ -147,10 +150,10 @@ fn materialise(name: &str, t: &TensorRef, storage: &[u8]) -> Result<Tensor> {
         .checked_add(numel)
         .filter(|&e| e <= t.storage_numel)
         .ok_or_else(|| {
-            terr(format!(
+            format!(
                 "offset {} + {} elements exceeds storage of {}",
                 t.offset, numel, t.storage_numel
-            ))
+            )
         })?;
     let bytes = &storage[(t.offset * 4) as usize..(end * 4) as usize];
     let data = bytes

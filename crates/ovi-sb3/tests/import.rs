@@ -185,14 +185,14 @@ fn unsupported_models_are_typed_errors() {
 #[test]
 fn bad_tensors_are_typed_errors() {
     match load_sb3_zip(fixture("bad_float64.zip")) {
-        Err(Sb3Error::Tensor { name, msg }) => {
+        Err(Sb3Error::Tensor { name, msg, .. }) => {
             assert_eq!(name, "action_net.weight");
             assert!(msg.contains("DoubleStorage"), "{msg}");
         }
         other => panic!("{other:?}"),
     }
     match load_sb3_zip(fixture("bad_noncontig.zip")) {
-        Err(Sb3Error::Tensor { name, msg }) => {
+        Err(Sb3Error::Tensor { name, msg, .. }) => {
             assert_eq!(name, "mlp_extractor.shared_net.2.weight");
             assert!(msg.contains("non-contiguous"), "{msg}");
         }

@@ -238,6 +238,18 @@ fn entries(name: &str) -> Vec<(String, Vec<u8>)> {
         .collect()
 }
 
+fn inner_entries(pth: &[u8]) -> Vec<(String, Vec<u8>)> {
+    let mut z = zip::ZipArchive::new(Cursor::new(pth.to_vec())).unwrap();
+    (0..z.len())
+        .map(|i| {
+            let mut f = z.by_index(i).unwrap();
+            let mut b = Vec::new();
+            f.read_to_end(&mut b).unwrap();
+            (f.name().unwrap().into_owned(), b)
+        })
+        .collect()
+}
+
 fn build_zip(entries: &[(String, Vec<u8>)]) -> Vec<u8> {
     let mut w = zip::ZipWriter::new(Cursor::new(Vec::new()));
     let opts =
@@ -393,5 +405,61 @@ fn truncations_and_bit_flips_never_panic() {
             b[i] ^= 1 << (xorshift(&mut seed) % 8);
             let _ = ovi_sb3::torch::read_state_dict(&b, "flip.pth");
         }
+        // Mutated data.pkl re-zipped with valid CRCs, so random sizes, strides,
+        // offsets and storage keys reach the tensor reader.
+        let inner = inner_entries(&pth);
+        let mut parsed = 0;
+        for _ in 0..500 {
+            let mut es = inner.clone();
+            for (n, b) in es.iter_mut() {
+                if n.ends_with("data.pkl") {
+                    for _ in 0..1 + xorshift(&mut seed) % 3 {
+                        let i = (xorshift(&mut seed) as usize) % b.len();
+                        b[i] = xorshift(&mut seed) as u8;
+                    }
+                }
+            }
+            parsed += ovi_sb3::torch::read_state_dict(&build_zip(&es), "m.pth").is_ok() as usize;
+        }
+        // Most single-byte edits hit tensor data descriptors or names and still parse;
+        // if none did, the mutations would not be reaching the tensor reader at all.
+        assert!(parsed > 0 && parsed < 500, "{parsed}");
     }
+}
+
+/// A longer run of the same fuzzing (about a minute):
+/// `cargo test -p ovi-sb3 --test import -- --ignored`.
+#[test]
+#[ignore]
+fn long_pickle_fuzz_never_panics() {
+    let mut seed = 0x0123_4567_89ab_cdefu64;
+    let mut ok = 0usize;
+    for name in [
+        "ppo_shared_v1_style.zip",
+        "a2c_acrobot_relu.zip",
+        "dqn_cartpole_relu.zip",
+    ] {
+        let pth = entries(name)
+            .into_iter()
+            .find(|(n, _)| n == "policy.pth")
+            .unwrap()
+            .1;
+        let mut z = zip::ZipArchive::new(Cursor::new(pth)).unwrap();
+        let pkl_name = z
+            .file_names()
+            .map(|n| n.unwrap().into_owned())
+            .find(|n| n.ends_with("data.pkl"))
+            .unwrap();
+        let mut pkl = Vec::new();
+        z.by_name(&pkl_name).unwrap().read_to_end(&mut pkl).unwrap();
+        for _ in 0..200_000 {
+            let mut b = pkl.clone();
+            for _ in 0..1 + xorshift(&mut seed) % 4 {
+                let i = (xorshift(&mut seed) as usize) % b.len();
+                b[i] = xorshift(&mut seed) as u8;
+            }
+            ok += ovi_sb3::pickle::load(&b, "flip").is_ok() as usize;
+        }
+    }
+    eprintln!("{ok} of 600000 mutated pickles still parsed");
 }

@@ -16,6 +16,14 @@
 //! The spaces in `data` are pickles too (gym 0.21 ones in SB3 1.x files, which current
 //! SB3 cannot load); we never run them, and read the readable JSON siblings
 //! (`_shape`, `n`) that SB3 writes beside each pickle instead.
+//!
+//! Which algorithm: DQN from the policy class (`stable_baselines3.dqn.policies`);
+//! among actor-critics, PPO if `data` has `clip_range`/`n_epochs`, else A2C. Activation:
+//! `policy_kwargs.activation_fn`, else SB3's default (Tanh for PPO/A2C, ReLU for DQN).
+//!
+//! Tests: the fixtures under `tests/fixtures/` (tiny zips + SB3's own outputs) are made
+//! by `tools/gen_sb3_fixtures.py` with SB3 2.x from PyPI; `tools/eval_sb3_import.py`
+//! checks an import end to end against PyTorch and Gymnasium (see its docstring).
 
 pub mod error;
 mod model;

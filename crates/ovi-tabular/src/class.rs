@@ -306,6 +306,44 @@ impl ValueClass {
         Ok(())
     }
 
+    /// A key equal for two states exactly when every member of `Q_h` takes the same values
+    /// at both (for a linear class: the same features). Softmax iterates depend on a state only
+    /// through this key, so states sharing it can be grouped without changing any result.
+    pub fn signature(&self, h: usize, s: usize) -> Vec<u64> {
+        match self {
+            ValueClass::Finite(c) => (0..c.len())
+                .flat_map(|m| c.values(m, h, s).iter().map(|v| v.to_bits()))
+                .collect(),
+            ValueClass::Linear(c) => (0..c.n_actions)
+                .flat_map(|a| c.feature(h, s, a).iter().map(|v| v.to_bits()))
+                .collect(),
+        }
+    }
+
+    /// Groups samples by [`signature`](Self::signature): one representative state per group,
+    /// counts summed. The empirical loss of every member is unchanged (up to summation order).
+    pub fn group_samples(&self, h: usize, samples: &StageSamples) -> StageSamples {
+        let na = samples.n_actions;
+        let mut index: std::collections::HashMap<Vec<u64>, usize> = std::collections::HashMap::new();
+        let mut out = StageSamples {
+            n_actions: na,
+            ..Default::default()
+        };
+        for (i, &s) in samples.states.iter().enumerate() {
+            let g = *index.entry(self.signature(h, s)).or_insert_with(|| {
+                out.states.push(s);
+                out.counts.extend(std::iter::repeat_n(0.0, na));
+                out.totals.push(0.0);
+                out.states.len() - 1
+            });
+            for a in 0..na {
+                out.counts[g * na + a] += samples.counts[i * na + a];
+            }
+            out.totals[g] += samples.totals[i];
+        }
+        out
+    }
+
     /// Writes `Q_h(s, ·)` of `member` into `out`.
     #[inline]
     pub fn values_into(&self, member: &Member, h: usize, s: usize, out: &mut [f64]) {
@@ -331,17 +369,35 @@ impl ValueClass {
         tie: TieBreak,
         rng: &mut SimRng,
     ) -> Member {
+        self.best_response_with(h, samples, pi, tie, rng, &mut Scratch::default())
+    }
+
+    /// [`best_response`](Self::best_response) reusing `scratch`'s buffers (the hot loop of
+    /// every stagewise algorithm calls this `K` times per stage).
+    pub fn best_response_with(
+        &self,
+        h: usize,
+        samples: &StageSamples,
+        pi: &[f64],
+        tie: TieBreak,
+        rng: &mut SimRng,
+        scratch: &mut Scratch,
+    ) -> Member {
         let na = samples.n_actions;
         // Per-sample-state weights w(x, a) = c(x,a) − c(x) π(a|x): the objective is Σ w·Q.
-        let w: Vec<f64> = (0..samples.states.len())
-            .flat_map(|i| {
-                (0..na).map(move |a| samples.counts[i * na + a] - samples.totals[i] * pi[i * na + a])
-            })
-            .collect();
+        let w = &mut scratch.weights;
+        w.clear();
+        for i in 0..samples.states.len() {
+            for a in 0..na {
+                w.push(samples.counts[i * na + a] - samples.totals[i] * pi[i * na + a]);
+            }
+        }
+        let w = &scratch.weights;
         match self {
             ValueClass::Finite(c) => {
-                let scores: Vec<f64> = (0..c.len())
-                    .map(|m| {
+                let scores = &mut scratch.scores;
+                scores.clear();
+                scores.extend((0..c.len()).map(|m| {
                         samples
                             .states
                             .iter()
@@ -353,10 +409,9 @@ impl ValueClass {
                                     .map(|(q, w)| q * w)
                                     .sum::<f64>()
                             })
-                            .sum()
-                    })
-                    .collect();
-                Member::Index(argmax_with_ties(&scores, tie, rng))
+                            .sum::<f64>()
+                    }));
+                Member::Index(argmax_with_ties(scores, tie, rng))
             }
             ValueClass::Linear(c) => {
                 let mut g = vec![0.0; c.dim];
@@ -410,13 +465,23 @@ impl ValueClass {
     }
 }
 
+/// Reusable buffers for [`ValueClass::best_response_with`].
+#[derive(Clone, Debug, Default)]
+pub struct Scratch {
+    weights: Vec<f64>,
+    scores: Vec<f64>,
+}
+
 /// Index of a maximum of `scores`; ties (within [`TIE_TOL`] relative) broken by `tie`.
 pub fn argmax_with_ties(scores: &[f64], tie: TieBreak, rng: &mut SimRng) -> usize {
     let best = scores.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
     let tol = TIE_TOL * best.abs().max(1.0);
-    let ties: Vec<usize> = (0..scores.len()).filter(|&i| scores[i] >= best - tol).collect();
+    let is_tie = |i: &usize| scores[*i] >= best - tol;
     match tie {
-        TieBreak::First => ties[0],
-        TieBreak::Uniform => ties[rng.below(ties.len())],
+        TieBreak::First => (0..scores.len()).find(is_tie).unwrap_or(0),
+        TieBreak::Uniform => {
+            let n = (0..scores.len()).filter(is_tie).count();
+            (0..scores.len()).filter(is_tie).nth(rng.below(n)).unwrap_or(0)
+        }
     }
 }

@@ -100,11 +100,15 @@ impl StageSoftmax {
         acc
     }
 
-    /// Writes `π_out,h` at every state into stage `h` of `policy`.
+    /// Writes `π_out,h` at every state into stage `h` of `policy`, evaluating once per
+    /// distinct class signature (states with equal Q-values under every member share `π`).
     pub fn materialize_into(&self, class: &ValueClass, policy: &mut Policy) {
+        let mut cache: std::collections::HashMap<Vec<u64>, Vec<f64>> = std::collections::HashMap::new();
         for s in 0..policy.n_states() {
-            let p = self.probs(class, s);
-            policy.probs_mut(self.h, s).copy_from_slice(&p);
+            let p = cache
+                .entry(class.signature(self.h, s))
+                .or_insert_with(|| self.probs(class, s));
+            policy.probs_mut(self.h, s).copy_from_slice(p);
         }
     }
 }

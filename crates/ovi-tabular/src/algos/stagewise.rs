@@ -1,7 +1,7 @@
 //! The engine shared by OVI, alg:arbitrary_nu, RAOVI and SPOIL: stage by stage, collect
 //! labelled states, then run `K` rounds of (best-response Q-step, softmax policy step).
 
-use crate::class::{StageSamples, TieBreak, ValueClass};
+use crate::class::{Scratch, StageSamples, TieBreak, ValueClass};
 use crate::error::{Result, TabularError};
 use crate::mdp::Policy;
 use crate::rng::SimRng;
@@ -42,6 +42,9 @@ pub fn solve_stage(
         schedule,
         tie,
     } = game;
+    // π^k is a function of a state's signature, so the game runs on one row per signature.
+    let grouped = class.group_samples(h, samples);
+    let samples = &grouped;
     let na = class.n_actions();
     let n = samples.states.len();
     // Running Σ_{j<k} Q^j_h at the sampled states only: the Q-step needs π^k there alone.
@@ -49,12 +52,13 @@ pub fn solve_stage(
     let mut pi = vec![0.0; n * na];
     let mut q = vec![0.0; na];
     let mut chosen = Vec::with_capacity(k_iters);
+    let mut scratch = Scratch::default();
     for k in 1..=k_iters {
         let eta = schedule.eta(k, na);
         for i in 0..n {
             softmax_into(&cum[i * na..(i + 1) * na], eta, &mut pi[i * na..(i + 1) * na]);
         }
-        let m = class.best_response(h, samples, &pi, tie, rng);
+        let m = class.best_response_with(h, samples, &pi, tie, rng, &mut scratch);
         for (i, &s) in samples.states.iter().enumerate() {
             class.values_into(&m, h, s, &mut q);
             for (c, v) in cum[i * na..(i + 1) * na].iter_mut().zip(&q) {

@@ -11,6 +11,7 @@
 
 use thiserror::Error;
 
+pub mod lunar_lander;
 pub mod seeding;
 
 pub use seeding::NpRandom;

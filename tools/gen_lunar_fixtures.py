@@ -14,7 +14,9 @@ Writes crates/ovi-envs/tests/fixtures/:
 
 Policies: "random" (uniform actions from a numpy Generator seeded 10_000 + seed),
 "heuristic" (Gymnasium's own `heuristic` controller) and "eps" (the heuristic with
-probability 0.3 of a random action instead; longer, more varied episodes). All
+probability 0.3 of a random action instead; more varied episodes) and "ground" (the
+heuristic until first contact, then noop with random engine pulses 15% of the time:
+long episodes that hop and slide on the ground, stressing contacts and sleep). All
 episodes run under gym.make's TimeLimit(1000). Recorded actions let the Rust side
 replay the same action sequence open-loop.
 
@@ -39,6 +41,7 @@ from gymnasium.envs.box2d.lunar_lander import heuristic
 
 OUT = os.path.join("crates", "ovi-envs", "tests", "fixtures")
 EPS = 0.3
+GROUND_FIRE = 0.15
 
 
 def f32hex(x):
@@ -62,10 +65,15 @@ def run_episode(env, policy, seed):
             a = int(rng.integers(4))
         elif policy == "heuristic":
             a = int(heuristic(env, obs))
-        else:
+        elif policy == "eps":
             a = int(heuristic(env, obs))
             if rng.random() < EPS:
                 a = int(rng.integers(4))
+        else:  # "ground": heuristic in flight, then mostly noop with random engine pulses
+            if first_contact < 0:
+                a = int(heuristic(env, obs))
+            else:
+                a = int(rng.integers(4)) if rng.random() < GROUND_FIRE else 0
         obs, r, term, trunc, _ = env.step(a)
         t += 1
         actions.append(a)
@@ -98,7 +106,7 @@ def main():
     # Full traces: a few seeds of each policy.
     with open(os.path.join(OUT, "lunar_traces.txt"), "w") as f:
         f.write("# gymnasium %s numpy %s: tools/gen_lunar_fixtures.py\n" % (gym.__version__, np.__version__))
-        for policy, seeds in [("random", range(0, 6)), ("heuristic", range(0, 6)), ("eps", range(0, 3))]:
+        for policy, seeds in [("random", range(0, 6)), ("heuristic", range(0, 6)), ("eps", range(0, 3)), ("ground", range(0, 3))]:
             for seed in seeds:
                 ep = run_episode(env, policy, seed)
                 f.write(header(ep))
@@ -109,10 +117,10 @@ def main():
                     f.write("R " + f64hex(r) + "\n")
 
     # Sweep: many long episodes, actions + outcome only.
-    n_sweep = int(os.environ.get("LUNAR_SWEEP", "100"))
+    n_sweep = int(os.environ.get("LUNAR_SWEEP", "104"))
     with open(os.path.join(OUT, "lunar_sweep.txt"), "w") as f:
         f.write("# gymnasium %s numpy %s: tools/gen_lunar_fixtures.py\n" % (gym.__version__, np.__version__))
-        for policy in ["heuristic", "eps", "random"]:
+        for policy in ["heuristic", "eps", "random", "ground"]:
             for seed in range(100, 100 + n_sweep):
                 ep = run_episode(env, policy, seed)
                 f.write(header(ep))

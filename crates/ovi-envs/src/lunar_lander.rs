@@ -496,13 +496,8 @@ impl Env for LunarLander {
 /// Gymnasium's `heuristic(env, s)` for the discrete lander, in `f32` as NumPy 2 computes it
 /// (the observation is `float32` and Python float constants are weak under NEP 50).
 pub fn heuristic(s: &[f32]) -> usize {
-    let mut angle_targ = s[0] * 0.5 + s[2] * 1.0;
-    if angle_targ > 0.4 {
-        angle_targ = 0.4;
-    }
-    if angle_targ < -0.4 {
-        angle_targ = -0.4;
-    }
+    // `clamp` keeps a NaN as NaN, like the two `if`s in Python.
+    let angle_targ = (s[0] * 0.5 + s[2] * 1.0).clamp(-0.4, 0.4);
     let hover_targ = 0.55 * s[0].abs();
     let mut angle_todo = (angle_targ - s[4]) * 0.5 - s[5] * 1.0;
     let mut hover_todo = (hover_targ - s[1]) * 0.5 - s[3] * 0.5;

@@ -122,9 +122,20 @@ fn first_observation_is_bit_identical() {
 fn trajectories_match_gymnasium_until_first_ground_contact() {
     let eps = parse(TRACES);
     let mut identical_after_contact = 0usize;
+    let mut fully_identical = 0usize;
     for ep in &eps {
         let (obs, rewards, _, _) = replay(ep);
         let contact = ep.first_contact.unwrap_or(ep.steps);
+        let diverge = (0..obs.len().min(ep.obs.len()))
+            .find(|&t| bits(&obs[t]) != bits(&ep.obs[t]))
+            .unwrap_or(obs.len().min(ep.obs.len()));
+        if diverge == ep.obs.len() && obs.len() == ep.obs.len() {
+            fully_identical += 1;
+        }
+        eprintln!(
+            "{} seed {}: {} steps, first contact at {contact}, bit-identical obs 0..{diverge}",
+            ep.policy, ep.seed, ep.steps
+        );
         // Observations 0..contact come from contact-free flight: they must match.
         for t in 0..contact.min(obs.len()) {
             let d = max_abs_diff(&obs[t], &ep.obs[t]);
@@ -162,7 +173,11 @@ fn trajectories_match_gymnasium_until_first_ground_contact() {
             }
         }
     }
-    eprintln!("identical steps after first contact: {identical_after_contact}");
+    eprintln!(
+        "{fully_identical} of {} traces bit-identical to the end; \
+         {identical_after_contact} identical steps after first contact",
+        eps.len()
+    );
 }
 
 #[test]

@@ -137,19 +137,23 @@ fn trajectories_match_gymnasium_until_first_ground_contact() {
             ep.policy, ep.seed, ep.steps
         );
         // Observations 0..contact come from contact-free flight: they must match.
-        for t in 0..contact.min(obs.len()) {
-            let d = max_abs_diff(&obs[t], &ep.obs[t]);
+        assert!(
+            obs.len() >= contact,
+            "{} seed {} ended early",
+            ep.policy,
+            ep.seed
+        );
+        for (t, (ours, gym)) in obs.iter().zip(&ep.obs).enumerate().take(contact) {
+            let d = max_abs_diff(ours, gym);
             assert!(
                 d <= 1e-6,
-                "{} seed {} obs {t}: ours {:?} gymnasium {:?}",
+                "{} seed {} obs {t}: ours {ours:?} gymnasium {gym:?}",
                 ep.policy,
                 ep.seed,
-                obs[t],
-                ep.obs[t]
             );
             assert_eq!(
-                bits(&obs[t]),
-                bits(&ep.obs[t]),
+                bits(ours),
+                bits(gym),
                 "{} seed {} obs {t}",
                 ep.policy,
                 ep.seed

@@ -426,23 +426,15 @@ fn vec2(x: f64, y: f64) -> b2::Vec2 {
     }
 }
 
-/// 64 bits of OS-provided entropy for an unseeded first reset (Gymnasium draws fresh
-/// entropy from the OS there too). `RandomState` is seeded from the OS per process.
-fn os_entropy() -> u64 {
-    use std::hash::{BuildHasher, Hasher};
-    let mut h = std::collections::hash_map::RandomState::new().build_hasher();
-    h.write_u64(0x4c75_6e61_724c_616e);
-    h.finish()
-}
-
 impl Env for LunarLander {
     fn reset(&mut self, seed: Option<u64>) -> Vec<f32> {
+        // Seeded: reseed exactly as Gymnasium. Unseeded: continue the stream; the very
+        // first unseeded reset uses seed 0, as the other ovi-envs environments do, so runs
+        // stay reproducible (Gymnasium would draw OS entropy there).
         match seed {
             Some(s) => self.rng = Some(NpRandom::from_seed(s)),
             None => {
-                if self.rng.is_none() {
-                    self.rng = Some(NpRandom::from_seed(os_entropy()));
-                }
+                self.rng.get_or_insert_with(|| NpRandom::from_seed(0));
             }
         }
         // Drop the old world before building the new one, as Gymnasium destroys it.

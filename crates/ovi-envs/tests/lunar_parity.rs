@@ -276,3 +276,22 @@ fn returns_in_traces_are_consistent() {
         assert!((s - ep.ret).abs() < 1e-9, "{} {}", ep.policy, ep.seed);
     }
 }
+
+#[test]
+fn registry_applies_the_1000_step_time_limit() {
+    // A sweep episode that Gymnasium truncated at 1000 steps, replayed through make().
+    let eps = parse(SWEEP);
+    let ep = eps
+        .iter()
+        .find(|e| e.truncated && e.steps == MAX_STEPS)
+        .expect("the sweep has a truncated episode");
+    let mut env = ovi_envs::make("LunarLander-v3").unwrap();
+    assert_eq!(env.id(), "LunarLander-v3");
+    assert_eq!(bits(&env.reset(Some(ep.seed))), bits(&ep.obs[0]));
+    for (t, &a) in ep.actions.iter().enumerate() {
+        let s = env.step(&Action::Discrete(a)).unwrap();
+        assert!(!s.terminated, "terminated at step {}", t + 1);
+        assert_eq!(s.truncated, t + 1 == MAX_STEPS, "step {}", t + 1);
+    }
+    assert!(env.step(&Action::Discrete(0)).is_err());
+}

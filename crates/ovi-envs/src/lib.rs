@@ -17,6 +17,7 @@
 use thiserror::Error;
 
 pub mod acrobot;
+mod box2d;
 pub mod cartpole;
 pub mod commands;
 pub mod lunar_lander;

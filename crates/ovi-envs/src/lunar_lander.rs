@@ -1,5 +1,6 @@
 //! Gymnasium 1.x `LunarLander-v3`, discrete actions, default parameters (gravity −10,
-//! no wind, no turbulence), on real Box2D 2.3 physics through `wrapped2d`.
+//! no wind, no turbulence), on real Box2D 2.3 physics (the vendored Box2D in `box2d/`,
+//! patched to round exactly like the Box2D inside pybox2d 2.3.10; see `box2d/README.md`).
 //!
 //! This is a line-by-line port of `gymnasium/envs/box2d/lunar_lander.py`. Every value is
 //! computed at the precision Python computes it: Python floats are `f64`, Box2D stores
@@ -10,13 +11,9 @@
 //! render mode is set, and even then they are separate bodies that collide only with
 //! the ground (category 0x100, mask 0x001), never with the lander or legs.
 
-use std::cell::Cell;
-use std::rc::Rc;
-
-use wrapped2d::b2;
-use wrapped2d::dynamics::world::callbacks::ContactAccess;
-use wrapped2d::user_data::{UserData, UserDataTypes};
-
+use crate::box2d::{
+    Body, Filter, Material, Revolute, World, TAG_LANDER, TAG_LEG0, TAG_LEG1, TAG_MOON,
+};
 use crate::seeding::NpRandom;
 use crate::{Action, Env, EnvError, Space, Step};
 
@@ -46,63 +43,11 @@ const VIEWPORT_H: f64 = 400.0;
 const CHUNKS: usize = 11;
 const GRAVITY: f64 = -10.0;
 
-/// Tags stored as Box2D body user data, so the contact listener can tell bodies apart.
-const TAG_MOON: u8 = 0;
-const TAG_LANDER: u8 = 1;
-const TAG_LEG0: u8 = 2;
-const TAG_LEG1: u8 = 3;
-
-struct Tags;
-impl UserDataTypes for Tags {
-    type BodyData = u8;
-    type JointData = ();
-    type FixtureData = ();
-}
-
-/// What Gymnasium's `ContactDetector` writes: `game_over` and each leg's `ground_contact`.
-#[derive(Default)]
-struct ContactFlags {
-    game_over: Cell<bool>,
-    legs: [Cell<bool>; 2],
-}
-
-/// Gymnasium's `ContactDetector`, event for event: begin sets, end clears, in the order
-/// Box2D reports them during `World::step`.
-struct ContactDetector {
-    flags: Rc<ContactFlags>,
-}
-
-impl b2::ContactListener<Tags> for ContactDetector {
-    fn begin_contact(&mut self, c: ContactAccess<Tags>) {
-        let a = *c.body_a.user_data();
-        let b = *c.body_b.user_data();
-        if a == TAG_LANDER || b == TAG_LANDER {
-            self.flags.game_over.set(true);
-        }
-        for (i, tag) in [TAG_LEG0, TAG_LEG1].into_iter().enumerate() {
-            if a == tag || b == tag {
-                self.flags.legs[i].set(true);
-            }
-        }
-    }
-
-    fn end_contact(&mut self, c: ContactAccess<Tags>) {
-        let a = *c.body_a.user_data();
-        let b = *c.body_b.user_data();
-        for (i, tag) in [TAG_LEG0, TAG_LEG1].into_iter().enumerate() {
-            if a == tag || b == tag {
-                self.flags.legs[i].set(false);
-            }
-        }
-    }
-}
-
 /// One episode's Box2D world. A fresh one is built on every reset, as Gymnasium v3 does
 /// (reusing a world leaks broad-phase and contact ordering between episodes).
 struct Sim {
-    world: b2::World<Tags>,
-    lander: b2::BodyHandle,
-    flags: Rc<ContactFlags>,
+    world: World,
+    lander: Body,
 }
 
 /// Terrain and helipad geometry of the current episode (Gymnasium's `helipad_*`).
@@ -125,12 +70,6 @@ pub struct LunarLander {
     prev_shaping: Option<f64>,
     done: bool,
 }
-
-// SAFETY: `World` holds raw pointers to the C++ world and `Rc`s shared only with that
-// world's own contact listener; every one of them is owned by this struct, never handed
-// out, and moves with it. Box2D 2.3 keeps no thread-local state; its only globals are
-// profiling counters (b2_gjkCalls, b2_toiCalls, ...) that the simulation never reads.
-unsafe impl Send for LunarLander {}
 
 impl Default for LunarLander {
     fn default() -> Self {
@@ -166,11 +105,7 @@ impl LunarLander {
 
     fn build_world(&mut self) -> Sim {
         let rng = self.rng.as_mut().expect("rng is set before build_world");
-        let mut world = b2::World::<Tags>::new(&vec2(0.0, GRAVITY));
-        let flags = Rc::new(ContactFlags::default());
-        world.set_contact_listener(Box::new(ContactDetector {
-            flags: flags.clone(),
-        }));
+        let mut world = World::new(0.0, GRAVITY as f32);
 
         let w = VIEWPORT_W / SCALE;
         let h = VIEWPORT_H / SCALE;
@@ -205,184 +140,149 @@ impl LunarLander {
         self.terrain_y = smooth_y;
 
         // The moon: pybox2d's `CreateStaticBody(shapes=edgeShape(...))` uses a default
-        // fixture definition (friction 0.2, density 0), then the terrain edges.
-        let moon = world.create_body_with(&b2::BodyDef::new(), TAG_MOON);
-        {
-            let mut body = world.body_mut(moon);
-            let ground = b2::EdgeShape::new_with(&vec2(0.0, 0.0), &vec2(w, 0.0));
-            body.create_fixture(&ground, &mut b2::FixtureDef::new());
-            for i in 0..CHUNKS - 1 {
-                let edge = b2::EdgeShape::new_with(
-                    &vec2(chunk_x[i], smooth_y[i]),
-                    &vec2(chunk_x[i + 1], smooth_y[i + 1]),
-                );
-                let mut def = b2::FixtureDef {
-                    density: 0.0,
-                    friction: 0.1,
-                    ..b2::FixtureDef::new()
-                };
-                body.create_fixture(&edge, &mut def);
-            }
+        // fixture definition (friction 0.2, density 0), then come the terrain edges.
+        let moon = world.create_body(false, (0.0, 0.0), 0.0, TAG_MOON);
+        world.add_edge(moon, (0.0, 0.0), v2(w, 0.0), 0.0, 0.2);
+        for i in 0..CHUNKS - 1 {
+            world.add_edge(
+                moon,
+                v2(chunk_x[i], smooth_y[i]),
+                v2(chunk_x[i + 1], smooth_y[i + 1]),
+                0.0,
+                0.1,
+            );
         }
 
-        // The lander.
+        // The lander: collides only with the ground (category 0x0010, mask 0x001).
         let initial_y = VIEWPORT_H / SCALE;
         let initial_x = VIEWPORT_W / SCALE / 2.0;
-        let lander_def = b2::BodyDef {
-            body_type: b2::BodyType::Dynamic,
-            position: vec2(initial_x, initial_y),
-            angle: 0.0,
-            ..b2::BodyDef::new()
+        let lander = world.create_body(true, v2(initial_x, initial_y), 0.0, TAG_LANDER);
+        let verts: Vec<(f32, f32)> = LANDER_POLY
+            .iter()
+            .map(|&(x, y)| v2(x / SCALE, y / SCALE))
+            .collect();
+        let lander_material = Material {
+            density: 5.0,
+            friction: 0.1,
+            restitution: 0.0,
         };
-        let lander = world.create_body_with(&lander_def, TAG_LANDER);
-        {
-            let verts: Vec<b2::Vec2> = LANDER_POLY
-                .iter()
-                .map(|&(x, y)| vec2(x / SCALE, y / SCALE))
-                .collect();
-            let shape = b2::PolygonShape::new_with(&verts);
-            let mut def = b2::FixtureDef {
-                density: 5.0,
-                friction: 0.1,
-                restitution: 0.0,
-                filter: b2::Filter {
-                    category_bits: 0x0010,
-                    mask_bits: 0x001,
-                    group_index: 0,
-                },
-                ..b2::FixtureDef::new()
-            };
-            let mut body = world.body_mut(lander);
-            body.create_fixture(&shape, &mut def);
-            // Python evaluates the tuple left to right: x draw first, then y.
-            let fx = rng.uniform(-INITIAL_RANDOM, INITIAL_RANDOM);
-            let fy = rng.uniform(-INITIAL_RANDOM, INITIAL_RANDOM);
-            body.apply_force_to_center(&vec2(fx, fy), true);
-        }
+        let lander_filter = Filter {
+            category: 0x0010,
+            mask: 0x001,
+        };
+        world.add_polygon(lander, &verts, lander_material, lander_filter);
+        // Python evaluates the tuple left to right: the x draw first, then y.
+        let fx = rng.uniform(-INITIAL_RANDOM, INITIAL_RANDOM);
+        let fy = rng.uniform(-INITIAL_RANDOM, INITIAL_RANDOM);
+        world.apply_force_to_center(lander, v2(fx, fy), true);
+        let lander_angle = world.state(lander).angle;
 
-        // The legs.
+        // The legs (friction is pybox2d's default 0.2).
         for (k, i) in [-1.0f64, 1.0].into_iter().enumerate() {
-            let leg_def = b2::BodyDef {
-                body_type: b2::BodyType::Dynamic,
-                position: vec2(initial_x - i * LEG_AWAY / SCALE, initial_y),
-                angle: (i * 0.05) as f32,
-                ..b2::BodyDef::new()
+            let leg_angle = (i * 0.05) as f32;
+            let tag = [TAG_LEG0, TAG_LEG1][k];
+            let leg = world.create_body(
+                true,
+                v2(initial_x - i * LEG_AWAY / SCALE, initial_y),
+                leg_angle,
+                tag,
+            );
+            let leg_material = Material {
+                density: 1.0,
+                friction: 0.2,
+                restitution: 0.0,
             };
-            let leg = world.create_body_with(&leg_def, [TAG_LEG0, TAG_LEG1][k]);
-            {
-                let shape =
-                    b2::PolygonShape::new_box((LEG_W / SCALE) as f32, (LEG_H / SCALE) as f32);
-                let mut def = b2::FixtureDef {
-                    density: 1.0,
-                    restitution: 0.0,
-                    filter: b2::Filter {
-                        category_bits: 0x0020,
-                        mask_bits: 0x001,
-                        group_index: 0,
-                    },
-                    ..b2::FixtureDef::new()
-                };
-                world.body_mut(leg).create_fixture(&shape, &mut def);
-            }
-            // pybox2d's `revoluteJointDef(bodyA=..., bodyB=...)` sets the reference angle to
-            // `bodyB.angle - bodyA.angle` (Python floats, then stored as f32).
-            let reference_angle = {
-                let a = world.body(lander).angle() as f64;
-                let b = world.body(leg).angle() as f64;
-                (b - a) as f32
+            let leg_filter = Filter {
+                category: 0x0020,
+                mask: 0x001,
             };
+            let (hw, hh) = v2(LEG_W / SCALE, LEG_H / SCALE);
+            world.add_box(leg, hw, hh, leg_material, leg_filter);
+            // pybox2d's `revoluteJointDef(bodyA=..., bodyB=...)` sets the reference angle
+            // to `bodyB.angle - bodyA.angle` (Python floats, then stored as f32).
+            let reference_angle = (world.state(leg).angle as f64 - lander_angle as f64) as f32;
             let (lower, upper) = if i < 0.0 {
                 (0.9 - 0.5, 0.9)
             } else {
                 (-0.9, -0.9 + 0.5)
             };
-            let mut rjd = b2::RevoluteJointDef::new(lander, leg);
-            rjd.local_anchor_a = vec2(0.0, 0.0);
-            rjd.local_anchor_b = vec2(i * LEG_AWAY / SCALE, LEG_DOWN / SCALE);
-            rjd.reference_angle = reference_angle;
-            rjd.enable_motor = true;
-            rjd.enable_limit = true;
-            rjd.max_motor_torque = LEG_SPRING_TORQUE as f32;
-            rjd.motor_speed = (0.3 * i) as f32;
-            rjd.lower_angle = lower as f32;
-            rjd.upper_angle = upper as f32;
-            world.create_joint(&rjd);
+            let joint = Revolute {
+                local_anchor_a: (0.0, 0.0),
+                local_anchor_b: v2(i * LEG_AWAY / SCALE, LEG_DOWN / SCALE),
+                reference_angle,
+                enable_motor: true,
+                enable_limit: true,
+                max_motor_torque: LEG_SPRING_TORQUE as f32,
+                motor_speed: (0.3 * i) as f32,
+                lower_angle: lower as f32,
+                upper_angle: upper as f32,
+            };
+            world.create_revolute(lander, leg, &joint);
         }
 
-        Sim {
-            world,
-            lander,
-            flags,
-        }
+        Sim { world, lander }
     }
 
     /// The physics step, shared by `reset` (which steps with action 0) and `step`.
     fn physics_step(&mut self, action: usize) -> Step {
         let rng = self.rng.as_mut().expect("rng is set after reset");
         let sim = self.sim.as_mut().expect("sim is set after reset");
-        let (s_power, m_power);
-        {
-            let mut lander = sim.world.body_mut(sim.lander);
-            let angle = lander.angle() as f64;
-            let pos = *lander.position();
-            let (px, py) = (pos.x as f64, pos.y as f64);
-            let tip = (angle.sin(), angle.cos());
-            let side = (-tip.1, tip.0);
-            // Both dispersion draws happen every step, whatever the action.
-            let d0 = rng.uniform(-1.0, 1.0) / SCALE;
-            let d1 = rng.uniform(-1.0, 1.0) / SCALE;
+        let before = sim.world.state(sim.lander);
+        let angle = before.angle as f64;
+        let (px, py) = (before.x as f64, before.y as f64);
+        let tip = (angle.sin(), angle.cos());
+        let side = (-tip.1, tip.0);
+        // Both dispersion draws happen every step, whatever the action.
+        let d0 = rng.uniform(-1.0, 1.0) / SCALE;
+        let d1 = rng.uniform(-1.0, 1.0) / SCALE;
 
-            m_power = if action == 2 { 1.0 } else { 0.0 };
-            if action == 2 {
-                let ox = tip.0 * (MAIN_ENGINE_Y_LOCATION / SCALE + 2.0 * d0) + side.0 * d1;
-                let oy = -tip.1 * (MAIN_ENGINE_Y_LOCATION / SCALE + 2.0 * d0) - side.1 * d1;
-                let impulse_pos = vec2(px + ox, py + oy);
-                lander.apply_linear_impulse(
-                    &vec2(
-                        -ox * MAIN_ENGINE_POWER * m_power,
-                        -oy * MAIN_ENGINE_POWER * m_power,
-                    ),
-                    &impulse_pos,
-                    true,
-                );
-            }
+        // Impulses and their points are computed in f64 and narrowed only here, at the
+        // call into Box2D, as pybox2d does.
+        let m_power = if action == 2 { 1.0 } else { 0.0 };
+        if action == 2 {
+            let ox = tip.0 * (MAIN_ENGINE_Y_LOCATION / SCALE + 2.0 * d0) + side.0 * d1;
+            let oy = -tip.1 * (MAIN_ENGINE_Y_LOCATION / SCALE + 2.0 * d0) - side.1 * d1;
+            let impulse_pos = v2(px + ox, py + oy);
+            let impulse = v2(
+                -ox * MAIN_ENGINE_POWER * m_power,
+                -oy * MAIN_ENGINE_POWER * m_power,
+            );
+            sim.world
+                .apply_linear_impulse(sim.lander, impulse, impulse_pos, true);
+        }
 
-            s_power = if action == 1 || action == 3 { 1.0 } else { 0.0 };
-            if action == 1 || action == 3 {
-                let direction = action as f64 - 2.0;
-                let ox = tip.0 * d0 + side.0 * (3.0 * d1 + direction * SIDE_ENGINE_AWAY / SCALE);
-                let oy = -tip.1 * d0 - side.1 * (3.0 * d1 + direction * SIDE_ENGINE_AWAY / SCALE);
-                // Gymnasium uses 17 here where SIDE_ENGINE_HEIGHT (14) was presumably meant.
-                let impulse_pos = vec2(
-                    px + ox - tip.0 * 17.0 / SCALE,
-                    py + oy + tip.1 * SIDE_ENGINE_HEIGHT / SCALE,
-                );
-                lander.apply_linear_impulse(
-                    &vec2(
-                        -ox * SIDE_ENGINE_POWER * s_power,
-                        -oy * SIDE_ENGINE_POWER * s_power,
-                    ),
-                    &impulse_pos,
-                    true,
-                );
-            }
+        let s_power = if action == 1 || action == 3 { 1.0 } else { 0.0 };
+        if action == 1 || action == 3 {
+            let direction = action as f64 - 2.0;
+            let ox = tip.0 * d0 + side.0 * (3.0 * d1 + direction * SIDE_ENGINE_AWAY / SCALE);
+            let oy = -tip.1 * d0 - side.1 * (3.0 * d1 + direction * SIDE_ENGINE_AWAY / SCALE);
+            // Gymnasium uses 17 here where SIDE_ENGINE_HEIGHT (14) was presumably meant.
+            let impulse_pos = v2(
+                px + ox - tip.0 * 17.0 / SCALE,
+                py + oy + tip.1 * SIDE_ENGINE_HEIGHT / SCALE,
+            );
+            let impulse = v2(
+                -ox * SIDE_ENGINE_POWER * s_power,
+                -oy * SIDE_ENGINE_POWER * s_power,
+            );
+            sim.world
+                .apply_linear_impulse(sim.lander, impulse, impulse_pos, true);
         }
 
         sim.world.step((1.0 / FPS) as f32, 6 * 30, 2 * 30);
 
-        let lander = sim.world.body(sim.lander);
-        let pos = *lander.position();
-        let vel = *lander.linear_velocity();
-        let (px, py) = (pos.x as f64, pos.y as f64);
-        let (vx, vy) = (vel.x as f64, vel.y as f64);
-        let leg = |i: usize| if sim.flags.legs[i].get() { 1.0 } else { 0.0 };
+        let after = sim.world.state(sim.lander);
+        let contacts = sim.world.contacts();
+        let (px, py) = (after.x as f64, after.y as f64);
+        let (vx, vy) = (after.vx as f64, after.vy as f64);
+        let leg = |i: usize| if contacts.legs[i] != 0 { 1.0 } else { 0.0 };
         let state: [f64; 8] = [
             (px - VIEWPORT_W / SCALE / 2.0) / (VIEWPORT_W / SCALE / 2.0),
             (py - (self.helipad.y + LEG_DOWN / SCALE)) / (VIEWPORT_H / SCALE / 2.0),
             vx * (VIEWPORT_W / SCALE / 2.0) / FPS,
             vy * (VIEWPORT_H / SCALE / 2.0) / FPS,
-            lander.angle() as f64,
-            20.0 * lander.angular_velocity() as f64 / FPS,
+            after.angle as f64,
+            20.0 * after.omega as f64 / FPS,
             leg(0),
             leg(1),
         ];
@@ -401,11 +301,11 @@ impl LunarLander {
         reward -= s_power * 0.03;
 
         let mut terminated = false;
-        if sim.flags.game_over.get() || state[0].abs() >= 1.0 {
+        if contacts.game_over != 0 || state[0].abs() >= 1.0 {
             terminated = true;
             reward = -100.0;
         }
-        if !lander.is_awake() {
+        if after.awake == 0 {
             terminated = true;
             reward = 100.0;
         }
@@ -419,11 +319,9 @@ impl LunarLander {
     }
 }
 
-fn vec2(x: f64, y: f64) -> b2::Vec2 {
-    b2::Vec2 {
-        x: x as f32,
-        y: y as f32,
-    }
+/// A Python (f64) pair as pybox2d hands it to Box2D: each coordinate narrowed to f32.
+fn v2(x: f64, y: f64) -> (f32, f32) {
+    (x as f32, y as f32)
 }
 
 impl Env for LunarLander {

@@ -182,6 +182,13 @@ fn trajectories_match_gymnasium_until_first_ground_contact() {
          {identical_after_contact} identical steps after first contact",
         eps.len()
     );
+    // With the vendored Box2D patched to round like pybox2d's (box2d/README.md), whole
+    // trajectories match, not just the contact-free part that the issue requires.
+    assert_eq!(
+        fully_identical,
+        eps.len(),
+        "traces that diverge after contact"
+    );
 }
 
 #[test]

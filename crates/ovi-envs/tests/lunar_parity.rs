@@ -302,3 +302,41 @@ fn registry_applies_the_1000_step_time_limit() {
     }
     assert!(env.step(&Action::Discrete(0)).is_err());
 }
+
+#[test]
+fn cli_replay_reproduces_a_gymnasium_trace() {
+    // `ovi env replay --env LunarLander-v3` goes through commands::replay: its JSON lines
+    // must carry Gymnasium's observations and rewards, and stop at termination.
+    let eps = parse(TRACES);
+    let ep = &eps[0];
+    let actions: String = ep.actions.iter().map(|a| format!("{a}\n")).collect();
+    let lines = ovi_envs::commands::replay("LunarLander-v3", None, ep.seed, &actions).unwrap();
+    assert_eq!(lines.len(), ep.steps + 1);
+    for (t, line) in lines.iter().enumerate() {
+        let v: serde_json::Value = serde_json::from_str(line).unwrap();
+        let obs: Vec<f32> = v["obs"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap() as f32)
+            .collect();
+        assert_eq!(bits(&obs), bits(&ep.obs[t]), "line {t}");
+        if t > 0 {
+            // Parse the reward text with Rust's correctly rounded parser: serde_json's
+            // default float parsing may be off by an ulp, the printed digits are not.
+            let raw = line.split("\"reward\":").nth(1).unwrap();
+            let raw = raw.split(',').next().unwrap();
+            let reward: f64 = raw.trim().parse().unwrap();
+            assert_eq!(reward.to_bits(), ep.rewards[t - 1].to_bits(), "line {t}");
+        }
+    }
+    // An action past the end, or out of range, is an error naming the line.
+    let past_end = format!("{actions}0\n");
+    let err = ovi_envs::commands::replay("LunarLander-v3", None, ep.seed, &past_end).unwrap_err();
+    assert!(
+        err.to_string().contains(&format!("line {}", ep.steps + 1)),
+        "{err}"
+    );
+    let err = ovi_envs::commands::replay("LunarLander-v3", None, 0, "0\n4\n").unwrap_err();
+    assert!(err.to_string().contains("line 2"), "{err}");
+}

@@ -8,7 +8,7 @@
 use std::f64::consts::PI;
 
 use crate::seeding::NpRandom;
-use crate::{Action, Env, EnvError, Space, Step};
+use crate::{check_obs_len, py_pow2, Action, Env, EnvError, Outcome, Space, Step};
 
 const DT: f64 = 0.2;
 const LINK_LENGTH_1: f64 = 1.0;
@@ -58,7 +58,8 @@ fn bound(x: f64, m: f64, big_m: f64) -> f64 {
 }
 
 /// `_dsdt` with the "book" equations; `a` is the torque. Expressions keep Python's
-/// left-to-right evaluation order so results are bit-identical.
+/// left-to-right evaluation order so results are bit-identical; `**2` of a variable is C
+/// `pow` ([`py_pow2`]), of a constant it is exact (`0.5**2`, `1.0**2`).
 fn dsdt(s: &[f64; 4], a: f64) -> [f64; 4] {
     let m1 = LINK_MASS_1;
     let m2 = LINK_MASS_2;
@@ -73,12 +74,12 @@ fn dsdt(s: &[f64; 4], a: f64) -> [f64; 4] {
         m1 * (lc1 * lc1) + m2 * (l1 * l1 + lc2 * lc2 + 2.0 * l1 * lc2 * theta2.cos()) + i1 + i2;
     let d2 = m2 * (lc2 * lc2 + l1 * lc2 * theta2.cos()) + i2;
     let phi2 = m2 * lc2 * g * (theta1 + theta2 - PI / 2.0).cos();
-    let phi1 = -m2 * l1 * lc2 * (dtheta2 * dtheta2) * theta2.sin()
+    let phi1 = -m2 * l1 * lc2 * py_pow2(dtheta2) * theta2.sin()
         - 2.0 * m2 * l1 * lc2 * dtheta2 * dtheta1 * theta2.sin()
         + (m1 * lc1 + m2 * l1) * g * (theta1 - PI / 2.0).cos()
         + phi2;
-    let ddtheta2 = (a + d2 / d1 * phi1 - m2 * l1 * lc2 * (dtheta1 * dtheta1) * theta2.sin() - phi2)
-        / (m2 * (lc2 * lc2) + i2 - (d2 * d2) / d1);
+    let ddtheta2 = (a + d2 / d1 * phi1 - m2 * l1 * lc2 * py_pow2(dtheta1) * theta2.sin() - phi2)
+        / (m2 * (lc2 * lc2) + i2 - py_pow2(d2) / d1);
     let ddtheta1 = -(d2 * ddtheta2 + phi1) / d1;
     [dtheta1, dtheta2, ddtheta1, ddtheta2]
 }
@@ -117,8 +118,8 @@ impl Acrobot {
         }
     }
 
-    fn obs(s: &[f64; 4]) -> Vec<f32> {
-        vec![
+    fn obs(s: &[f64; 4]) -> [f32; 6] {
+        [
             s[0].cos() as f32,
             s[0].sin() as f32,
             s[1].cos() as f32,
@@ -146,10 +147,17 @@ impl Env for Acrobot {
         }
         self.state = Some(s);
         self.done = false;
-        Self::obs(&s)
+        Self::obs(&s).to_vec()
     }
 
     fn step(&mut self, action: &Action) -> Result<Step, EnvError> {
+        let mut obs = vec![0.0; 6];
+        let o = self.step_into(action, &mut obs)?;
+        Ok(o.with_obs(obs))
+    }
+
+    fn step_into(&mut self, action: &Action, obs: &mut [f32]) -> Result<Outcome, EnvError> {
+        check_obs_len(obs, 6)?;
         let a = match action {
             Action::Discrete(a) if *a < 3 => *a,
             _ => {
@@ -171,8 +179,8 @@ impl Env for Acrobot {
         self.state = Some(ns);
         let terminated = -ns[0].cos() - (ns[1] + ns[0]).cos() > 1.0;
         self.done = terminated;
-        Ok(Step {
-            obs: Self::obs(&ns),
+        obs.copy_from_slice(&Self::obs(&ns));
+        Ok(Outcome {
             reward: if terminated { 0.0 } else { -1.0 },
             terminated,
             truncated: false,

@@ -11,6 +11,7 @@ Writes crates/ovi-envs/tests/fixtures/:
   lunar_traces.txt  full per-step traces (obs as f32 bit patterns, reward as f64 bits)
   lunar_sweep.txt   many long episodes: actions, first-contact step, end step, return
   lunar_heuristic.txt  closed-loop heuristic returns (mean, standard error) over many seeds
+  lunar_unseeded.txt   reset(seed) then several unseeded resets: the stream must continue
 
 Policies: "random" (uniform actions from a numpy Generator seeded 10_000 + seed),
 "heuristic" (Gymnasium's own `heuristic` controller) and "eps" (the heuristic with
@@ -126,6 +127,27 @@ def main():
                 f.write(header(ep))
                 f.write("A " + "".join(map(str, ep["actions"])) + "\n")
                 f.write("F " + " ".join(f32hex(v) for v in ep["obs"][0]) + "\n")
+
+    # Unseeded resets continue the generator: reset(seed=s), then episodes started by
+    # reset() with no seed. Lines: "S <seed>", then per episode "A <actions>" and "F <obs
+    # after the reset that started it>".
+    with open(os.path.join(OUT, "lunar_unseeded.txt"), "w") as f:
+        f.write("# gymnasium %s numpy %s: tools/gen_lunar_fixtures.py\n" % (gym.__version__, np.__version__))
+        for seed in [42, 7]:
+            f.write("S %d\n" % seed)
+            obs, _ = env.reset(seed=seed)
+            rng = np.random.default_rng(20_000 + seed)
+            for _ in range(4):
+                f.write("F " + " ".join(f32hex(v) for v in obs) + "\n")
+                actions = []
+                while True:
+                    a = int(rng.integers(4))
+                    actions.append(a)
+                    _, _, term, trunc, _ = env.step(a)
+                    if term or trunc:
+                        break
+                f.write("A " + "".join(map(str, actions)) + "\n")
+                obs, _ = env.reset()
 
     # Heuristic closed loop over many seeds: the statistical check.
     n_heur = int(os.environ.get("LUNAR_HEUR", "1000"))

@@ -340,3 +340,33 @@ fn cli_replay_reproduces_a_gymnasium_trace() {
     let err = ovi_envs::commands::replay("LunarLander-v3", None, 0, "0\n4\n").unwrap_err();
     assert!(err.to_string().contains("line 2"), "{err}");
 }
+
+#[test]
+fn unseeded_resets_continue_the_stream() {
+    // reset(seed) once, then episodes started by unseeded resets, as Gymnasium's
+    // autoreset does: each reset's first observation must be Gymnasium's.
+    let text = include_str!("fixtures/lunar_unseeded.txt");
+    let mut env = LunarLander::new();
+    let mut n = 0;
+    let mut seed: Option<u64> = None;
+    for line in text.lines().filter(|l| !l.starts_with('#')) {
+        let f: Vec<&str> = line.split_whitespace().collect();
+        match f[0] {
+            "S" => seed = Some(f[1].parse().unwrap()),
+            "F" => {
+                let obs = env.reset(seed.take());
+                assert_eq!(bits(&obs), bits(&f32s(&f[1..])), "reset {n}");
+                n += 1;
+            }
+            "A" => {
+                let actions: Vec<usize> = f[1].bytes().map(|b| (b - b'0') as usize).collect();
+                for (t, &a) in actions.iter().enumerate() {
+                    let s = env.step(&Action::Discrete(a)).unwrap();
+                    assert_eq!(s.terminated, t + 1 == actions.len(), "reset {n} step {t}");
+                }
+            }
+            other => panic!("unknown line tag {other:?}"),
+        }
+    }
+    assert_eq!(n, 8);
+}

@@ -385,7 +385,14 @@ impl Env for LunarLander {
 
 /// Gymnasium's `heuristic(env, s)` for the discrete lander, in `f32` as NumPy 2 computes it
 /// (the observation is `float32` and Python float constants are weak under NEP 50).
-pub fn heuristic(s: &[f32]) -> usize {
+/// `s` must be an 8-element LunarLander observation.
+pub fn heuristic(s: &[f32]) -> Result<usize, EnvError> {
+    if s.len() != 8 {
+        return Err(EnvError::Invalid(format!(
+            "heuristic: observation has {} elements, LunarLander's have 8",
+            s.len()
+        )));
+    }
     // `clamp` keeps a NaN as NaN, like the two `if`s in Python.
     let angle_targ = (s[0] * 0.5 + s[2] * 1.0).clamp(-0.4, 0.4);
     let hover_targ = 0.55 * s[0].abs();
@@ -395,7 +402,7 @@ pub fn heuristic(s: &[f32]) -> usize {
         angle_todo = 0.0;
         hover_todo = -s[3] * 0.5;
     }
-    if hover_todo > angle_todo.abs() && hover_todo > 0.05 {
+    Ok(if hover_todo > angle_todo.abs() && hover_todo > 0.05 {
         2
     } else if angle_todo < -0.05 {
         3
@@ -403,7 +410,7 @@ pub fn heuristic(s: &[f32]) -> usize {
         1
     } else {
         0
-    }
+    })
 }
 
 #[cfg(test)]
@@ -423,6 +430,12 @@ mod tests {
             Err(EnvError::InvalidAction { .. })
         ));
         assert!(env.step(&Action::Discrete(0)).is_ok());
+    }
+
+    #[test]
+    fn heuristic_rejects_wrong_length() {
+        assert!(heuristic(&[0.0; 7]).is_err());
+        assert_eq!(heuristic(&[0.0; 8]), Ok(0));
     }
 
     #[test]

@@ -198,7 +198,7 @@ fn heuristic_port_chooses_gymnasiums_actions() {
     for ep in eps.iter().filter(|e| e.policy == "heuristic") {
         for t in 0..ep.steps {
             assert_eq!(
-                heuristic(&ep.obs[t]),
+                heuristic(&ep.obs[t]).unwrap(),
                 ep.actions[t],
                 "seed {} step {t} obs {:?}",
                 ep.seed,
@@ -254,7 +254,9 @@ fn heuristic_mean_return_matches_gymnasium() {
         let mut obs = env.reset(Some(seed));
         let mut total = 0.0;
         for _ in 0..MAX_STEPS {
-            let s = env.step(&Action::Discrete(heuristic(&obs))).unwrap();
+            let s = env
+                .step(&Action::Discrete(heuristic(&obs).unwrap()))
+                .unwrap();
             total += s.reward;
             obs = s.obs;
             if s.terminated {

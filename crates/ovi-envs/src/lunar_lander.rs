@@ -9,7 +9,9 @@
 //! reward and the `|x| >= 1` test use the `f64` state before it is cast to the `f32`
 //! observation. Particles are not created: Gymnasium 1.x only creates them when a
 //! render mode is set, and even then they are separate bodies that collide only with
-//! the ground (category 0x100, mask 0x001), never with the lander or legs.
+//! the ground (category 0x100, mask 0x001), never with the lander or legs (checked: 20
+//! Gymnasium episodes with `render_mode="rgb_array"`, which creates particles, gave the
+//! same observations and rewards bit for bit as with `render_mode=None`).
 
 use crate::box2d::{
     Body, Filter, Material, Revolute, World, TAG_LANDER, TAG_LEG0, TAG_LEG1, TAG_MOON,

@@ -34,8 +34,10 @@
 use thiserror::Error;
 
 pub mod acrobot;
+mod box2d;
 pub mod cartpole;
 pub mod commands;
+pub mod lunar_lander;
 pub mod mountain_car;
 pub mod pendulum;
 pub mod registry;

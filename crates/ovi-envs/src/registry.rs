@@ -3,7 +3,7 @@
 //! Adding an environment is one line in [`REGISTRY`].
 
 use crate::wrappers::{DiscretizeActions, TimeLimit};
-use crate::{acrobot, cartpole, mountain_car, pendulum, Env, EnvError};
+use crate::{acrobot, cartpole, lunar_lander, mountain_car, pendulum, Env, EnvError};
 
 /// One registered environment: its Gymnasium id, TimeLimit and constructor of the
 /// unwrapped environment.
@@ -20,6 +20,7 @@ pub const REGISTRY: &[EnvSpec] = &[
     EnvSpec { id: "Acrobot-v1", max_episode_steps: 500, make: || Box::new(acrobot::Acrobot::new()) },
     EnvSpec { id: "MountainCar-v0", max_episode_steps: 200, make: || Box::new(mountain_car::MountainCar::new()) },
     EnvSpec { id: "Pendulum-v1", max_episode_steps: 200, make: || Box::new(pendulum::Pendulum::new()) },
+    EnvSpec { id: "LunarLander-v3", max_episode_steps: 1000, make: || Box::new(lunar_lander::LunarLander::new()) },
 ];
 
 /// The registered spec for `id`.

@@ -8,6 +8,8 @@ use ovi_lab::tabular_cmd::{self, InstanceParams, RunFlags};
 use std::io::IsTerminal;
 use std::path::PathBuf;
 
+mod env_cmd;
+
 #[derive(Parser)]
 #[command(
     name = "ovi",
@@ -26,6 +28,9 @@ enum Command {
     /// Exact tabular algorithms on your own MDP files, and the paper's instances.
     #[command(subcommand)]
     Tabular(TabularCommand),
+    /// Gymnasium-compatible environments: list, replay an action file, benchmark.
+    #[command(subcommand)]
+    Env(env_cmd::EnvCommand),
 }
 
 #[derive(Args)]
@@ -212,6 +217,7 @@ fn main() {
     let r = match cli.command {
         Command::Reproduce(a) => reproduce(a),
         Command::Tabular(c) => tabular(c),
+        Command::Env(c) => env_cmd::run(c),
     };
     if let Err(e) = r {
         eprintln!("error: {e:#}");

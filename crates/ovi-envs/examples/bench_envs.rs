@@ -6,10 +6,7 @@ use ovi_envs::commands::bench;
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let steps: u64 = args
-        .first()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(2_000_000);
+    let steps: u64 = args.first().and_then(|s| s.parse().ok()).unwrap_or(2_000_000);
     let num_envs: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(1);
     let ids: Vec<String> = if args.len() > 2 {
         args[2..].to_vec()

@@ -70,8 +70,7 @@ fn dsdt(s: &[f64; 4], a: f64) -> [f64; 4] {
     let i2 = LINK_MOI;
     let g = 9.8;
     let [theta1, theta2, dtheta1, dtheta2] = *s;
-    let d1 =
-        m1 * (lc1 * lc1) + m2 * (l1 * l1 + lc2 * lc2 + 2.0 * l1 * lc2 * theta2.cos()) + i1 + i2;
+    let d1 = m1 * (lc1 * lc1) + m2 * (l1 * l1 + lc2 * lc2 + 2.0 * l1 * lc2 * theta2.cos()) + i1 + i2;
     let d2 = m2 * (lc2 * lc2 + l1 * lc2 * theta2.cos()) + i2;
     let phi2 = m2 * lc2 * g * (theta1 + theta2 - PI / 2.0).cos();
     let phi1 = -m2 * l1 * lc2 * py_pow2(dtheta2) * theta2.sin()
@@ -91,12 +90,7 @@ fn rk4(y0: &[f64; 4], a: f64) -> [f64; 4] {
     let dt = DT - 0.0;
     let dt2 = dt / 2.0;
     let add = |y: &[f64; 4], h: f64, k: &[f64; 4]| -> [f64; 4] {
-        [
-            y[0] + h * k[0],
-            y[1] + h * k[1],
-            y[2] + h * k[2],
-            y[3] + h * k[3],
-        ]
+        [y[0] + h * k[0], y[1] + h * k[1], y[2] + h * k[2], y[3] + h * k[3]]
     };
     let k1 = dsdt(y0, a);
     let k2 = dsdt(&add(y0, dt2, &k1), a);

@@ -75,30 +75,10 @@ pub(crate) struct Revolute {
 extern "C" {
     fn ovi_world_new(gx: f32, gy: f32) -> *mut RawWorld;
     fn ovi_world_free(w: *mut RawWorld);
-    fn ovi_world_step(
-        w: *mut RawWorld,
-        dt: f32,
-        velocity_iterations: i32,
-        position_iterations: i32,
-    );
+    fn ovi_world_step(w: *mut RawWorld, dt: f32, velocity_iterations: i32, position_iterations: i32);
     fn ovi_world_contacts(w: *const RawWorld) -> ContactFlags;
-    fn ovi_body_new(
-        w: *mut RawWorld,
-        dynamic: i32,
-        x: f32,
-        y: f32,
-        angle: f32,
-        tag: isize,
-    ) -> *mut RawBody;
-    fn ovi_body_add_edge(
-        b: *mut RawBody,
-        x1: f32,
-        y1: f32,
-        x2: f32,
-        y2: f32,
-        density: f32,
-        friction: f32,
-    );
+    fn ovi_body_new(w: *mut RawWorld, dynamic: i32, x: f32, y: f32, angle: f32, tag: isize) -> *mut RawBody;
+    fn ovi_body_add_edge(b: *mut RawBody, x1: f32, y1: f32, x2: f32, y2: f32, density: f32, friction: f32);
     fn ovi_body_add_polygon(
         b: *mut RawBody,
         xy: *const f32,
@@ -137,14 +117,7 @@ extern "C" {
         upper_angle: f32,
     );
     fn ovi_body_apply_force_to_center(b: *mut RawBody, fx: f32, fy: f32, wake: i32);
-    fn ovi_body_apply_linear_impulse(
-        b: *mut RawBody,
-        ix: f32,
-        iy: f32,
-        px: f32,
-        py: f32,
-        wake: i32,
-    );
+    fn ovi_body_apply_linear_impulse(b: *mut RawBody, ix: f32, iy: f32, px: f32, py: f32, wake: i32);
     fn ovi_body_state(b: *const RawBody, out: *mut BodyState);
 }
 
@@ -178,21 +151,13 @@ impl World {
 
     pub fn create_body(&mut self, dynamic: bool, pos: (f32, f32), angle: f32, tag: isize) -> Body {
         // SAFETY: `self.ptr` is a live world; the world is not stepping (we hold &mut).
-        let b =
-            unsafe { ovi_body_new(self.ptr.as_ptr(), dynamic as i32, pos.0, pos.1, angle, tag) };
+        let b = unsafe { ovi_body_new(self.ptr.as_ptr(), dynamic as i32, pos.0, pos.1, angle, tag) };
         Body(NonNull::new(b).expect("Box2D body allocation failed"))
     }
 
     /// An edge fixture with default restitution and filter (what pybox2d's
     /// `CreateEdgeFixture` and `shapes=edgeShape(...)` produce).
-    pub fn add_edge(
-        &mut self,
-        body: Body,
-        p1: (f32, f32),
-        p2: (f32, f32),
-        density: f32,
-        friction: f32,
-    ) {
+    pub fn add_edge(&mut self, body: Body, p1: (f32, f32), p2: (f32, f32), density: f32, friction: f32) {
         // SAFETY: `body` belongs to this live world (bodies are never destroyed early).
         unsafe { ovi_body_add_edge(body.0.as_ptr(), p1.0, p1.1, p2.0, p2.1, density, friction) }
     }
@@ -257,13 +222,7 @@ impl World {
         unsafe { ovi_body_apply_force_to_center(body.0.as_ptr(), force.0, force.1, wake as i32) }
     }
 
-    pub fn apply_linear_impulse(
-        &mut self,
-        body: Body,
-        impulse: (f32, f32),
-        point: (f32, f32),
-        wake: bool,
-    ) {
+    pub fn apply_linear_impulse(&mut self, body: Body, impulse: (f32, f32), point: (f32, f32), wake: bool) {
         // SAFETY: `body` is a live body of this world.
         unsafe {
             ovi_body_apply_linear_impulse(
@@ -279,14 +238,7 @@ impl World {
 
     pub fn step(&mut self, dt: f32, velocity_iterations: i32, position_iterations: i32) {
         // SAFETY: live world; the contact listener only writes flags inside the world.
-        unsafe {
-            ovi_world_step(
-                self.ptr.as_ptr(),
-                dt,
-                velocity_iterations,
-                position_iterations,
-            )
-        }
+        unsafe { ovi_world_step(self.ptr.as_ptr(), dt, velocity_iterations, position_iterations) }
     }
 
     pub fn contacts(&self) -> ContactFlags {

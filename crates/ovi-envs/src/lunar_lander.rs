@@ -13,9 +13,7 @@
 //! Gymnasium episodes with `render_mode="rgb_array"`, which creates particles, gave the
 //! same observations and rewards bit for bit as with `render_mode=None`).
 
-use crate::box2d::{
-    Body, Filter, Material, Revolute, World, TAG_LANDER, TAG_LEG0, TAG_LEG1, TAG_MOON,
-};
+use crate::box2d::{Body, Filter, Material, Revolute, World, TAG_LANDER, TAG_LEG0, TAG_LEG1, TAG_MOON};
 use crate::seeding::NpRandom;
 use crate::{Action, Env, EnvError, Space, Step};
 
@@ -117,9 +115,7 @@ impl LunarLander {
         for v in height.iter_mut() {
             *v = rng.uniform(0.0, h / 2.0);
         }
-        let chunk_x: Vec<f64> = (0..CHUNKS)
-            .map(|i| w / (CHUNKS - 1) as f64 * i as f64)
-            .collect();
+        let chunk_x: Vec<f64> = (0..CHUNKS).map(|i| w / (CHUNKS - 1) as f64 * i as f64).collect();
         let helipad_y = h / 4.0;
         self.helipad = Helipad {
             x1: chunk_x[CHUNKS / 2 - 1],
@@ -132,11 +128,7 @@ impl LunarLander {
         // Python's `height[i - 1]` at i = 0 is `height[-1]`, the last of the 12 heights.
         let mut smooth_y = [0.0f64; CHUNKS];
         for (i, s) in smooth_y.iter_mut().enumerate() {
-            let prev = if i == 0 {
-                height[CHUNKS]
-            } else {
-                height[i - 1]
-            };
+            let prev = if i == 0 { height[CHUNKS] } else { height[i - 1] };
             *s = 0.33 * (prev + height[i] + height[i + 1]);
         }
         self.terrain_y = smooth_y;

@@ -100,9 +100,8 @@ impl Env for Pendulum {
         let u = u.clamp(-MAX_TORQUE, MAX_TORQUE);
         let an = angle_normalize(th);
         // `angle_normalize(th) ** 2 + 0.1 * thdot**2 + 0.001 * (u**2)`: `**` is C `pow`.
-        let costs = py_pow2(an)
-            + 0.1 * py_pow2(thdot)
-            + (0.001f32 * u.powf(std::hint::black_box(2.0))) as f64;
+        let costs =
+            py_pow2(an) + 0.1 * py_pow2(thdot) + (0.001f32 * u.powf(std::hint::black_box(2.0))) as f64;
         let newthdot =
             thdot + (3.0 * G / (2.0 * L) * th.sin() + ((3.0 / (M * L * L)) as f32 * u) as f64) * DT;
         let newthdot = newthdot.clamp(-MAX_SPEED, MAX_SPEED);

@@ -226,12 +226,7 @@ mod tests {
         for g in GOLDEN {
             let ss = SeedSequence::new(g.seed);
             assert_eq!(ss.pool(), g.pool, "pool, seed {}", g.seed);
-            assert_eq!(
-                ss.generate_state_u64(4),
-                g.state.to_vec(),
-                "seed {}",
-                g.seed
-            );
+            assert_eq!(ss.generate_state_u64(4), g.state.to_vec(), "seed {}", g.seed);
         }
     }
 
@@ -256,11 +251,7 @@ mod tests {
                 continue;
             }
             let mut r = NpRandom::from_seed(g.seed as u64);
-            let u: Vec<u64> = r
-                .uniform_n(-0.05, 0.05, 4)
-                .iter()
-                .map(|x| x.to_bits())
-                .collect();
+            let u: Vec<u64> = r.uniform_n(-0.05, 0.05, 4).iter().map(|x| x.to_bits()).collect();
             assert_eq!(u, g.uniform_bits.to_vec(), "uniform, seed {}", g.seed);
         }
     }

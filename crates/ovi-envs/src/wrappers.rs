@@ -156,10 +156,7 @@ impl DiscretizeActions {
             .map(|v| v as f32)
             .collect();
         let id = inner.id().to_string();
-        let actions = values
-            .iter()
-            .map(|&v| Action::Continuous(vec![v]))
-            .collect();
+        let actions = values.iter().map(|&v| Action::Continuous(vec![v])).collect();
         Ok(DiscretizeActions {
             inner,
             values,
@@ -228,10 +225,7 @@ mod tests {
     fn linspace_matches_numpy() {
         // np.linspace(-2, 2, 11).view(np.uint64)
         let want: [u64; 11] = include!("linspace_golden.rs");
-        let got: Vec<u64> = linspace(-2.0, 2.0, 11)
-            .iter()
-            .map(|v| v.to_bits())
-            .collect();
+        let got: Vec<u64> = linspace(-2.0, 2.0, 11).iter().map(|v| v.to_bits()).collect();
         assert_eq!(got, want.to_vec());
         assert_eq!(linspace(-2.0, 2.0, 1), vec![-2.0]);
     }

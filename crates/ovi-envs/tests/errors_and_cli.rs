@@ -25,11 +25,7 @@ fn registry_lists_and_rejects_unknown_ids() {
 fn discrete_envs_reject_bad_actions() {
     for (id, n) in [("CartPole-v1", 2), ("Acrobot-v1", 3), ("MountainCar-v0", 3)] {
         let mut env = make(id).unwrap();
-        assert_eq!(
-            env.step(&Action::Discrete(0)),
-            Err(EnvError::NeedsReset),
-            "{id}"
-        );
+        assert_eq!(env.step(&Action::Discrete(0)), Err(EnvError::NeedsReset), "{id}");
         env.reset(Some(0));
         assert!(
             matches!(
@@ -114,10 +110,7 @@ fn same_seed_same_episode_and_unseeded_resets_continue() {
 #[test]
 fn vec_env_errors_leave_state_unchanged() {
     let mut v = VecEnv::new("CartPole-v1", None, 3).unwrap();
-    assert_eq!(
-        v.step_discrete(&[0, 0, 0]).unwrap_err(),
-        EnvError::NeedsReset
-    );
+    assert_eq!(v.step_discrete(&[0, 0, 0]).unwrap_err(), EnvError::NeedsReset);
     v.reset(Some(0));
     assert!(v.step_discrete(&[0, 0]).is_err());
     assert!(v.step_discrete(&[0, 2, 0]).is_err());
@@ -131,10 +124,7 @@ fn vec_env_errors_leave_state_unchanged() {
 }
 
 fn parse(lines: &[String]) -> Vec<Value> {
-    lines
-        .iter()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect()
+    lines.iter().map(|l| serde_json::from_str(l).unwrap()).collect()
 }
 
 #[test]
@@ -156,11 +146,7 @@ fn replay_matches_the_gymnasium_trace_and_round_trips_floats() {
         .collect();
     let out = parse(&replay("Pendulum-v1", None, ep["seed"].as_u64().unwrap(), &actions).unwrap());
     assert_eq!(out.len(), 201);
-    assert_eq!(
-        out[0].as_object().unwrap().len(),
-        1,
-        "reset line holds only obs"
-    );
+    assert_eq!(out[0].as_object().unwrap().len(), 1, "reset line holds only obs");
     for (k, line) in out.iter().enumerate() {
         let got: Vec<u32> = line["obs"]
             .as_array()
@@ -323,8 +309,5 @@ fn default_step_into_checks_the_buffer_before_stepping() {
     // A VecEnv over custom environments works through the default too.
     let mut v = VecEnv::from_envs(vec![Box::new(Counter(0)), Box::new(Counter(0))]).unwrap();
     v.reset(Some(1));
-    assert_eq!(
-        v.step_discrete(&[0, 0]).unwrap().obs,
-        vec![1.0, 1.0, 1.0, 1.0]
-    );
+    assert_eq!(v.step_discrete(&[0, 0]).unwrap().obs, vec![1.0, 1.0, 1.0, 1.0]);
 }

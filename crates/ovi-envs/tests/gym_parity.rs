@@ -77,9 +77,7 @@ fn pendulum_ctrl(o: &[f32]) -> f64 {
 fn pendulum_disc_ctrl(o: &[f32]) -> f64 {
     let n = 11.0;
     let u = pendulum_ctrl(o);
-    ((u + 2.0) / (4.0 / (n - 1.0)) + 0.5)
-        .floor()
-        .clamp(0.0, n - 1.0)
+    ((u + 2.0) / (4.0 / (n - 1.0)) + 0.5).floor().clamp(0.0, n - 1.0)
 }
 
 fn policy(name: &str) -> fn(&[f32]) -> f64 {
@@ -130,12 +128,7 @@ fn check_file(name: &str) {
                 for (x, y) in s.obs.iter().zip(&want) {
                     let err = (x - y).abs();
                     max_err = max_err.max(err);
-                    assert!(
-                        err <= 1e-6,
-                        "{ctx} step {k}: obs {:?} vs gym {:?}",
-                        s.obs,
-                        want
-                    );
+                    assert!(err <= 1e-6, "{ctx} step {k}: obs {:?} vs gym {:?}", s.obs, want);
                 }
                 assert_eq!(
                     s.reward,
@@ -224,15 +217,10 @@ fn heuristic_mean_returns_match_gymnasium() {
         let disc = doc["discretize"].as_u64().map(|n| n as usize);
         let st = &doc["stat"];
         let pol = policy(st["policy"].as_str().unwrap());
-        let (lo, hi) = (
-            st["seeds"][0].as_u64().unwrap(),
-            st["seeds"][1].as_u64().unwrap(),
-        );
+        let (lo, hi) = (st["seeds"][0].as_u64().unwrap(), st["seeds"][1].as_u64().unwrap());
         let (gym_mean, gym_se) = (st["mean"].as_f64().unwrap(), st["se"].as_f64().unwrap());
         let mut env = make_with(id, disc).unwrap();
-        let same: Vec<f64> = (lo..hi)
-            .map(|s| episode_return(env.as_mut(), s, pol))
-            .collect();
+        let same: Vec<f64> = (lo..hi).map(|s| episode_return(env.as_mut(), s, pol)).collect();
         let (m, _) = mean_se(&same);
         assert!(
             (m - gym_mean).abs() <= gym_se,
@@ -281,10 +269,7 @@ fn vec_env_same_step_matches_gymnasium_sync_vector_env() {
             let want = bits_to_f32(&st["obs"][i]);
             let got = &out.obs[i * 4..(i + 1) * 4];
             for (x, y) in got.iter().zip(&want) {
-                assert!(
-                    (x - y).abs() <= 1e-6,
-                    "step {k} env {i}: {got:?} vs {want:?}"
-                );
+                assert!((x - y).abs() <= 1e-6, "step {k} env {i}: {got:?} vs {want:?}");
             }
             assert_eq!(out.rewards[i], st["rewards"][i].as_f64().unwrap());
             assert_eq!(
@@ -305,10 +290,7 @@ fn vec_env_same_step_matches_gymnasium_sync_vector_env() {
                         assert!((x - y).abs() <= 1e-6, "step {k} env {i} final obs");
                     }
                 }
-                (got, _) => panic!(
-                    "step {k} env {i}: final_obs {got:?} vs {}",
-                    st["final_obs"][i]
-                ),
+                (got, _) => panic!("step {k} env {i}: final_obs {got:?} vs {}", st["final_obs"][i]),
             }
         }
     }
@@ -380,9 +362,6 @@ fn parity_sweep_over_many_seeds() {
                 assert!((x - y).abs() <= 1e-6, "{ctx}: final obs {:?}", last.obs);
             }
         }
-        eprintln!(
-            "{name}: sweep of {} episodes ({steps} steps) matches",
-            rows.len()
-        );
+        eprintln!("{name}: sweep of {} episodes ({steps} steps) matches", rows.len());
     }
 }

@@ -76,10 +76,7 @@ fn bits(v: &[f32]) -> Vec<u32> {
 }
 
 fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).abs())
-        .fold(0.0, f32::max)
+    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f32::max)
 }
 
 /// Replays `ep.actions` open-loop; returns (observations, rewards, end step, terminated).
@@ -108,13 +105,7 @@ fn first_observation_is_bit_identical() {
     for ep in &eps {
         let mut env = LunarLander::new();
         let obs = env.reset(Some(ep.seed));
-        assert_eq!(
-            bits(&obs),
-            bits(&ep.obs[0]),
-            "{} seed {}",
-            ep.policy,
-            ep.seed
-        );
+        assert_eq!(bits(&obs), bits(&ep.obs[0]), "{} seed {}", ep.policy, ep.seed);
     }
 }
 
@@ -137,12 +128,7 @@ fn trajectories_match_gymnasium_until_first_ground_contact() {
             ep.policy, ep.seed, ep.steps
         );
         // Observations 0..contact come from contact-free flight: they must match.
-        assert!(
-            obs.len() >= contact,
-            "{} seed {} ended early",
-            ep.policy,
-            ep.seed
-        );
+        assert!(obs.len() >= contact, "{} seed {} ended early", ep.policy, ep.seed);
         for (t, (ours, gym)) in obs.iter().zip(&ep.obs).enumerate().take(contact) {
             let d = max_abs_diff(ours, gym);
             assert!(
@@ -151,13 +137,7 @@ fn trajectories_match_gymnasium_until_first_ground_contact() {
                 ep.policy,
                 ep.seed,
             );
-            assert_eq!(
-                bits(ours),
-                bits(gym),
-                "{} seed {} obs {t}",
-                ep.policy,
-                ep.seed
-            );
+            assert_eq!(bits(ours), bits(gym), "{} seed {} obs {t}", ep.policy, ep.seed);
         }
         // Rewards match for as long as the trajectories do (beyond contact too).
         for t in 0..rewards.len().min(ep.rewards.len()) {
@@ -184,11 +164,7 @@ fn trajectories_match_gymnasium_until_first_ground_contact() {
     );
     // With the vendored Box2D patched to round like pybox2d's (box2d/README.md), whole
     // trajectories match, not just the contact-free part that the issue requires.
-    assert_eq!(
-        fully_identical,
-        eps.len(),
-        "traces that diverge after contact"
-    );
+    assert_eq!(fully_identical, eps.len(), "traces that diverge after contact");
 }
 
 #[test]
@@ -254,9 +230,7 @@ fn heuristic_mean_return_matches_gymnasium() {
         let mut obs = env.reset(Some(seed));
         let mut total = 0.0;
         for _ in 0..MAX_STEPS {
-            let s = env
-                .step(&Action::Discrete(heuristic(&obs).unwrap()))
-                .unwrap();
+            let s = env.step(&Action::Discrete(heuristic(&obs).unwrap())).unwrap();
             total += s.reward;
             obs = s.obs;
             if s.terminated {
@@ -268,9 +242,7 @@ fn heuristic_mean_return_matches_gymnasium() {
     let mean = rets.iter().sum::<f64>() / n as f64;
     let var = rets.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
     let se = (var / n as f64).sqrt();
-    eprintln!(
-        "heuristic over {n} seeds: ours {mean:.3} ± {se:.3}, gymnasium {mean_py:.3} ± {se_py:.3}"
-    );
+    eprintln!("heuristic over {n} seeds: ours {mean:.3} ± {se:.3}, gymnasium {mean_py:.3} ± {se_py:.3}");
     assert!(
         (mean - mean_py).abs() <= se_py,
         "ours {mean}, gymnasium {mean_py} ± {se_py}"

@@ -104,9 +104,10 @@ impl Sb3Model {
 
     /// Critic output V(s) (PPO/A2C only).
     pub fn value(&self, obs: &[f32]) -> Result<f32> {
-        let layers = self.value.as_ref().ok_or_else(|| {
-            Sb3Error::Unsupported(format!("{:?} model has no value network", self.algo))
-        })?;
+        let layers = self
+            .value
+            .as_ref()
+            .ok_or_else(|| Sb3Error::Unsupported(format!("{:?} model has no value network", self.algo)))?;
         Ok(self.run(layers, obs)?.first().copied().unwrap_or(f32::NAN))
     }
 
@@ -258,9 +259,7 @@ pub fn load_sb3_bytes(bytes: &[u8], label: &str) -> Result<Sb3Model> {
         )));
     }
     let n_actions = match act_sp.get("n") {
-        Some(v) => {
-            Some(json_usize(v).ok_or_else(|| field_err("action_space.n", "not an integer"))?)
-        }
+        Some(v) => Some(json_usize(v).ok_or_else(|| field_err("action_space.n", "not an integer"))?),
         None => None,
     };
     let (obs_ty, obs_sp) = space_type("observation_space")?;
@@ -273,8 +272,7 @@ pub fn load_sb3_bytes(bytes: &[u8], label: &str) -> Result<Sb3Model> {
         Some(Json::Array(dims)) => {
             let mut n = 1usize;
             for d in dims {
-                let d = json_usize(d)
-                    .ok_or_else(|| field_err("observation_space._shape", "not integers"))?;
+                let d = json_usize(d).ok_or_else(|| field_err("observation_space._shape", "not integers"))?;
                 n = n
                     .checked_mul(d)
                     .ok_or_else(|| field_err("observation_space._shape", "too large"))?;
@@ -341,10 +339,7 @@ pub fn load_sb3_bytes(bytes: &[u8], label: &str) -> Result<Sb3Model> {
     if let Some(v) = version {
         metadata.insert("sb3_version".into(), Json::String(v.trim().to_string()));
     }
-    metadata.insert(
-        "policy_class".into(),
-        Json::String(format!("{module}.{class}")),
-    );
+    metadata.insert("policy_class".into(), Json::String(format!("{module}.{class}")));
     for (k, v) in &data {
         // Scalars are readable as they are; objects are pickles we do not run.
         if matches!(v, Json::Number(_) | Json::Bool(_) | Json::String(_)) {
@@ -363,9 +358,7 @@ pub fn load_sb3_bytes(bytes: &[u8], label: &str) -> Result<Sb3Model> {
         for &key in keys {
             if let Some(v) = sp.get(key) {
                 m.insert(
-                    key.trim_start_matches(['_', ':'])
-                        .trim_end_matches(':')
-                        .into(),
+                    key.trim_start_matches(['_', ':']).trim_end_matches(':').into(),
                     v.clone(),
                 );
             }
@@ -376,10 +369,7 @@ pub fn load_sb3_bytes(bytes: &[u8], label: &str) -> Result<Sb3Model> {
         "observation_space".into(),
         readable(obs_sp, &[":type:", "_shape", "low", "high", "dtype"]),
     );
-    metadata.insert(
-        "action_space".into(),
-        readable(act_sp, &[":type:", "n", "start"]),
-    );
+    metadata.insert("action_space".into(), readable(act_sp, &[":type:", "n", "start"]));
     if let Some(s) = system_info {
         metadata.insert("system_info".into(), Json::String(s));
     }
@@ -452,11 +442,7 @@ fn json_usize(v: &Json) -> Option<usize> {
     }
 }
 
-fn read_text(
-    zip: &mut zip::ZipArchive<Cursor<&[u8]>>,
-    name: &str,
-    label: &str,
-) -> Result<Option<String>> {
+fn read_text(zip: &mut zip::ZipArchive<Cursor<&[u8]>>, name: &str, label: &str) -> Result<Option<String>> {
     match torch::read_entry(zip, name, label) {
         Ok(b) => Ok(Some(String::from_utf8_lossy(&b).into_owned())),
         Err(Sb3Error::MissingEntry { .. }) => Ok(None),
@@ -474,9 +460,7 @@ fn policy_class(data: &Map<String, Json>) -> Result<(String, String)> {
         .ok_or_else(|| field_err("policy_class", "missing or not an object"))?;
     if let Some(Json::String(b64)) = pc.get(":serialized:") {
         if let Ok(raw) = base64::engine::general_purpose::STANDARD.decode(b64) {
-            if let Ok(Value::Global { module, name }) =
-                pickle::load(&raw, "data.policy_class.:serialized:")
-            {
+            if let Ok(Value::Global { module, name }) = pickle::load(&raw, "data.policy_class.:serialized:") {
                 return Ok((module, name));
             }
         }
@@ -614,9 +598,7 @@ fn dqn_layers(sd: Vec<(String, Tensor)>) -> Result<Heads> {
     }
     let q = seq_layers(Q, m)?;
     if q.is_empty() {
-        return Err(Sb3Error::Layout(
-            "no `q_net.q_net.<i>.weight` tensors".into(),
-        ));
+        return Err(Sb3Error::Layout("no `q_net.q_net.<i>.weight` tensors".into()));
     }
     Ok((q, None, Layout::Separate))
 }

@@ -597,9 +597,7 @@ impl<'a> Vm<'a> {
             }
         };
         match t.as_slice() {
-            [Value::Storage { dtype, key, numel }, Value::Int(off), size, stride, ..]
-                if *off >= 0 =>
-            {
+            [Value::Storage { dtype, key, numel }, Value::Int(off), size, stride, ..] if *off >= 0 => {
                 let (Some(size), Some(stride)) = (ints(size), ints(stride)) else {
                     return self.err("tensor size/stride are not tuples of non-negative ints");
                 };

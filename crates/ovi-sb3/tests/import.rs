@@ -109,13 +109,7 @@ fn a2c_relu_uneven_heads() {
     assert_eq!(m.algo, Sb3Algo::A2c);
     assert_eq!(m.activation, Activation::Relu);
     assert_eq!((m.obs_dim, m.n_actions), (6, 3));
-    let v: Vec<_> = m
-        .value
-        .as_ref()
-        .unwrap()
-        .iter()
-        .map(|l| l.out_dim)
-        .collect();
+    let v: Vec<_> = m.value.as_ref().unwrap().iter().map(|l| l.out_dim).collect();
     assert_eq!(v, [5, 1]);
     check_outputs("a2c_acrobot_relu", &m);
 }
@@ -145,13 +139,7 @@ fn sb3_1x_shared_trunk() {
     let m = load_sb3_zip(fixture("ppo_mixed_v1_style.zip")).unwrap();
     assert_eq!(m.layout, Layout::Shared { n_shared: 1 });
     let pd: Vec<_> = m.policy.iter().map(|l| l.out_dim).collect();
-    let vd: Vec<_> = m
-        .value
-        .as_ref()
-        .unwrap()
-        .iter()
-        .map(|l| l.out_dim)
-        .collect();
+    let vd: Vec<_> = m.value.as_ref().unwrap().iter().map(|l| l.out_dim).collect();
     assert_eq!((pd, vd), (vec![8, 6, 2], vec![8, 4, 1]));
     check_outputs("ppo_mixed_v1_style", &m);
 }
@@ -252,8 +240,7 @@ fn inner_entries(pth: &[u8]) -> Vec<(String, Vec<u8>)> {
 
 fn build_zip(entries: &[(String, Vec<u8>)]) -> Vec<u8> {
     let mut w = zip::ZipWriter::new(Cursor::new(Vec::new()));
-    let opts =
-        zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Stored);
+    let opts = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Stored);
     for (n, b) in entries {
         w.start_file(n.as_str(), opts).unwrap();
         w.write_all(b).unwrap();

@@ -32,9 +32,7 @@ fn ppo_experts_use_the_sb3_1x_shared_trunk() {
         assert_eq!(m.metadata["sb3_version"], "1.7.0", "{f}");
         assert_eq!(m.metadata["gamma"], 0.99, "{f}");
         let z = m.action_logits(&vec![0.1; obs_dim]).unwrap();
-        assert!(
-            z.iter().all(|v| v.is_finite()) && m.value(&vec![0.1; obs_dim]).unwrap().is_finite()
-        );
+        assert!(z.iter().all(|v| v.is_finite()) && m.value(&vec![0.1; obs_dim]).unwrap().is_finite());
     }
 }
 

@@ -398,19 +398,19 @@ impl ValueClass {
                 let scores = &mut scratch.scores;
                 scores.clear();
                 scores.extend((0..c.len()).map(|m| {
-                        samples
-                            .states
-                            .iter()
-                            .enumerate()
-                            .map(|(i, &s)| {
-                                c.values(m, h, s)
-                                    .iter()
-                                    .zip(&w[i * na..(i + 1) * na])
-                                    .map(|(q, w)| q * w)
-                                    .sum::<f64>()
-                            })
-                            .sum::<f64>()
-                    }));
+                    samples
+                        .states
+                        .iter()
+                        .enumerate()
+                        .map(|(i, &s)| {
+                            c.values(m, h, s)
+                                .iter()
+                                .zip(&w[i * na..(i + 1) * na])
+                                .map(|(q, w)| q * w)
+                                .sum::<f64>()
+                        })
+                        .sum::<f64>()
+                }));
                 Member::Index(argmax_with_ties(scores, tie, rng))
             }
             ValueClass::Linear(c) => {

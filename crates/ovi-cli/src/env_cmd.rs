@@ -1,0 +1,75 @@
+//! `ovi env list | replay | bench`.
+
+use anyhow::{Context, Result};
+use clap::Subcommand;
+use std::path::PathBuf;
+
+#[derive(Subcommand)]
+pub enum EnvCommand {
+    /// The registered Gymnasium ids.
+    List,
+    /// Reset with a seed, apply one action per line of a file, print JSON lines.
+    Replay {
+        #[arg(long)]
+        env: String,
+        #[arg(long)]
+        seed: u64,
+        /// One action per line: an integer index, or a float torque for continuous Pendulum-v1.
+        #[arg(long)]
+        actions: PathBuf,
+        /// Discretize a continuous action space into N bins (linspace(low, high, N)).
+        #[arg(long)]
+        discretize: Option<usize>,
+    },
+    /// Step with uniformly random actions and print {"env","steps","seconds","steps_per_sec"}.
+    Bench {
+        #[arg(long)]
+        env: String,
+        #[arg(long, default_value_t = 1_000_000)]
+        steps: u64,
+        #[arg(long = "num-envs", default_value_t = 1)]
+        num_envs: usize,
+        #[arg(long)]
+        discretize: Option<usize>,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
+}
+
+pub fn run(c: EnvCommand) -> Result<()> {
+    match c {
+        EnvCommand::List => {
+            for id in ovi_envs::list() {
+                println!("{id}");
+            }
+        }
+        EnvCommand::Replay {
+            env,
+            seed,
+            actions,
+            discretize,
+        } => {
+            let text = std::fs::read_to_string(&actions)
+                .with_context(|| format!("reading {}", actions.display()))?;
+            let lines = ovi_envs::commands::replay(&env, discretize, seed, &text)
+                .with_context(|| format!("replaying {}", actions.display()))?;
+            let mut out = String::new();
+            for l in lines {
+                out.push_str(&l);
+                out.push('\n');
+            }
+            print!("{out}");
+        }
+        EnvCommand::Bench {
+            env,
+            steps,
+            num_envs,
+            discretize,
+            seed,
+        } => {
+            let r = ovi_envs::commands::bench(&env, discretize, steps, num_envs, seed)?;
+            println!("{}", r.to_json());
+        }
+    }
+    Ok(())
+}

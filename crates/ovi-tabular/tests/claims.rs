@@ -294,15 +294,19 @@ fn lazy_iterates_match_explicit_average() {
     let run = ovi(&inst.mdp, &mut ex, &class, &cfg, &mut rng).unwrap();
     for h in 0..2 {
         for s in 0..5 {
-            let mut avg = vec![0.0; 3];
+            let mut avg = [0.0; 3];
             for k in 1..=17 {
                 let it = run.stages[h].iterate(&class, k, s);
-                for a in 0..3 {
-                    avg[a] += it[a] / 17.0;
+                for (v, p) in avg.iter_mut().zip(&it) {
+                    *v += p / 17.0;
                 }
             }
-            for a in 0..3 {
-                assert!((avg[a] - run.policy.probs(h, s)[a]).abs() < 1e-12);
+            for (v, p) in avg.iter().zip(run.policy.probs(h, s)) {
+                assert!((v - p).abs() < 1e-12);
+            }
+            // The lazy evaluation agrees too.
+            for (v, p) in avg.iter().zip(run.stages[h].probs(&class, s)) {
+                assert!((v - p).abs() < 1e-12);
             }
         }
     }

@@ -68,7 +68,7 @@ fn occupancy_matches_sampling() {
     let inst = random(3, 4, 2, 1, &mut rng).unwrap();
     let d = occupancy(&inst.mdp, &inst.expert);
     let n = 200_000;
-    let mut c = vec![0.0; 12];
+    let mut c = [0.0; 12];
     for _ in 0..n {
         let t = ovi_tabular::sample_trajectory(&inst.mdp, &inst.expert, &mut rng);
         for h in 0..3 {

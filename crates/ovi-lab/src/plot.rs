@@ -19,12 +19,20 @@ fn register_font() {
     });
 }
 
+/// How a curve's line is drawn.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LineStyle {
+    Solid,
+    Dashed,
+    Dotted,
+}
+
 /// One curve: `(x, mean, sem)` points.
 #[derive(Clone, Debug)]
 pub struct Series {
     pub name: String,
     pub points: Vec<(f64, f64, f64)>,
-    pub dashed: bool,
+    pub style: LineStyle,
     /// Index into the palette (curves of one method share a colour).
     pub color: usize,
 }
@@ -149,12 +157,17 @@ where
             .map_err(e)?;
         let line: Vec<(f64, f64)> = s.points.iter().map(|&(x, m, _)| (tx(x), m)).collect();
         let style = c.stroke_width(3);
-        if s.dashed {
+        if s.style != LineStyle::Solid {
+            let (dash, gap) = if s.style == LineStyle::Dashed {
+                (10, 6)
+            } else {
+                (3, 5)
+            };
             chart
-                .draw_series(DashedLineSeries::new(line.clone(), 10, 6, style))
+                .draw_series(DashedLineSeries::new(line.clone(), dash, gap, style))
                 .map_err(e)?
                 .label(&s.name)
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 12, y)], style));
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + dash as i32, y)], style));
         } else {
             chart
                 .draw_series(LineSeries::new(line.clone(), style))

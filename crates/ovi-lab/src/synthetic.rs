@@ -13,7 +13,7 @@
 //! field below. Every repetition draws from its own stream `(seed, experiment, x, rep)`, so
 //! results are identical whatever the thread count.
 
-use crate::plot::{Figure, Series};
+use crate::plot::{Figure, LineStyle, Series};
 use crate::stats::{mean_sem, Row, Summary};
 use crate::LabError;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -386,7 +386,7 @@ pub fn figures(summary: &Summary) -> Vec<(String, Figure)> {
                     .map(|m| Series {
                         name: m.to_string(),
                         points: series_of(m, "gap"),
-                        dashed: false,
+                        style: LineStyle::Solid,
                         color: colour(m),
                     })
                     .collect(),
@@ -402,10 +402,10 @@ pub fn figures(summary: &Summary) -> Vec<(String, Figure)> {
                 series: methods
                     .iter()
                     .flat_map(|m| {
-                        [("gap", false), ("tv", true)].map(|(metric, dashed)| Series {
-                            name: format!("{m} {}", if dashed { "TV" } else { "gap" }),
+                        [("gap", LineStyle::Solid), ("tv", LineStyle::Dashed)].map(|(metric, style)| Series {
+                            name: format!("{m} {}", if metric == "tv" { "TV" } else { "gap" }),
                             points: series_of(m, metric),
-                            dashed,
+                            style,
                             color: colour(m),
                         })
                     })
@@ -419,16 +419,39 @@ pub fn figures(summary: &Summary) -> Vec<(String, Figure)> {
                 x_label: "expert trajectories τ_E".into(),
                 y_label: "suboptimality J^E − J^out".into(),
                 log_x: true,
-                series: methods
-                    .iter()
-                    .enumerate()
-                    .map(|(i, m)| Series {
-                        name: m.to_string(),
-                        points: series_of(m, "gap"),
-                        dashed: m.starts_with("bound"),
-                        color: if m.starts_with("OVI") { 0 } else { 1 + i % 7 },
-                    })
-                    .collect(),
+                // Colour = X, line style = method: BC solid, SPOIL dashed, OVI dotted, and the
+                // theorem's bound in grey dots.
+                series: {
+                    let xs: Vec<&str> =
+                        methods
+                            .iter()
+                            .filter_map(|m| m.split(' ').nth(1))
+                            .fold(Vec::new(), |mut v, x| {
+                                if !v.contains(&x) {
+                                    v.push(x);
+                                }
+                                v
+                            });
+                    methods
+                        .iter()
+                        .map(|m| {
+                            let (method, x) = m.split_once(' ').unwrap_or((m, ""));
+                            let xi = xs.iter().position(|v| *v == x).unwrap_or(0);
+                            let (style, color) = match method {
+                                "BC" => (LineStyle::Solid, [0, 1, 2][xi % 3]),
+                                "SPOIL" => (LineStyle::Dashed, [0, 1, 2][xi % 3]),
+                                "OVI" => (LineStyle::Dotted, [0, 1, 2][xi % 3]),
+                                _ => (LineStyle::Dotted, 7),
+                            };
+                            Series {
+                                name: m.to_string(),
+                                points: series_of(m, "gap"),
+                                style,
+                                color,
+                            }
+                        })
+                        .collect()
+                },
             },
         )],
     }

@@ -167,7 +167,7 @@ where
                 .draw_series(DashedLineSeries::new(line.clone(), dash, gap, style))
                 .map_err(e)?
                 .label(&s.name)
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + dash as i32, y)], style));
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + dash, y)], style));
         } else {
             chart
                 .draw_series(LineSeries::new(line.clone(), style))

@@ -37,7 +37,10 @@ pub fn softmax_into(z: &[f64], scale: f64, out: &mut [f64]) {
     let m = z.iter().map(|&v| scale * v).fold(f64::NEG_INFINITY, f64::max);
     let mut sum = 0.0;
     for (o, &v) in out.iter_mut().zip(z) {
-        *o = (scale * v - m).exp();
+        let d = scale * v - m;
+        // exp(0) is exactly 1: skipping the call at the maximum changes no bit and saves
+        // one of two `exp` calls per row for two actions (the hard instances' case).
+        *o = if d == 0.0 { 1.0 } else { d.exp() };
         sum += *o;
     }
     for o in out.iter_mut() {

@@ -212,6 +212,43 @@ fn exbmdp_claims() {
             }
         }
     }
+    // ‖Q^{α,β} − Q^{α',β'}‖_∞ ≤ max(|α−α'|, |β−β'|) (lem:q-cover-hard-decoder), on a grid.
+    let grid = [0.0, 0.3, 0.5, 1.0];
+    let (mut q1, mut q2) = (vec![0.0; 3], vec![0.0; 3]);
+    for &a in &grid {
+        for &b in &grid {
+            for &a2 in &grid {
+                for &b2 in &grid {
+                    let mut sup: f64 = 0.0;
+                    for h in 0..2 {
+                        for s in 0..m.n_states() {
+                            class.values_into(&Member::Theta(vec![a, b]), h, s, &mut q1);
+                            class.values_into(&Member::Theta(vec![a2, b2]), h, s, &mut q2);
+                            for i in 0..3 {
+                                sup = sup.max((q1[i] - q2[i]).abs());
+                            }
+                        }
+                    }
+                    assert!(sup <= (a - a2).abs().max((b - b2).abs()) + 1e-15);
+                }
+            }
+        }
+    }
+    // Experts of two different decoders are at d_Π = ½ max_h ‖π_h − π'_h‖_{∞,1} = 1.
+    let b2 = instances::random_balanced_decoder(n, &mut rng);
+    if b2 != b {
+        let other = instances::exbmdp(n, &b2).unwrap();
+        let mut d: f64 = 0.0;
+        for h in 0..2 {
+            for s in 0..m.n_states() {
+                let l1: f64 = (0..3)
+                    .map(|a| (inst.expert.probs(h, s)[a] - other.expert.probs(h, s)[a]).abs())
+                    .sum();
+                d = d.max(0.5 * l1);
+            }
+        }
+        assert_eq!(d, 1.0);
+    }
     // #20: OVI's stage-1 iterates: π^k_1(2|x) = 1/(1 + 2e^{η(k−1)/2}), decoder-independent.
     let mut ex = ExpertOracle::new(inst.expert.clone());
     let cfg = OviConfig {

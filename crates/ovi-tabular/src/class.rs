@@ -485,3 +485,73 @@ pub fn argmax_with_ties(scores: &[f64], tie: TieBreak, rng: &mut SimRng) -> usiz
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The closed-form oracles beat every other feasible θ (random points of the set).
+    #[test]
+    fn linear_oracles_maximize() {
+        let mut rng = SimRng::new(8);
+        let (hz, ns, na, d) = (1, 4, 3, 3);
+        let features: Vec<f64> = (0..hz * ns * na * d).map(|_| rng.uniform() * 2.0 - 1.0).collect();
+        let pairs: Vec<(usize, usize)> = (0..20).map(|_| (rng.below(ns), rng.below(na))).collect();
+        let samples = StageSamples::from_pairs(&pairs, na);
+        let pi: Vec<f64> = (0..samples.states.len() * na).map(|_| 1.0 / na as f64).collect();
+        for set in [
+            ThetaSet::Box {
+                lo: vec![-1.0, 0.0, -2.0],
+                hi: vec![1.0, 0.5, 3.0],
+            },
+            ThetaSet::Ball {
+                center: vec![0.5, -0.5, 0.0],
+                radius: 2.0,
+            },
+        ] {
+            let class =
+                ValueClass::Linear(LinearClass::new(hz, ns, na, d, features.clone(), set.clone()).unwrap());
+            let objective = |t: &[f64]| -> f64 {
+                let mut q = vec![0.0; na];
+                let mut total = 0.0;
+                for (i, &s) in samples.states.iter().enumerate() {
+                    class.values_into(&Member::Theta(t.to_vec()), 0, s, &mut q);
+                    for a in 0..na {
+                        total += (samples.counts[i * na + a] - samples.totals[i] * pi[i * na + a]) * q[a];
+                    }
+                }
+                total
+            };
+            let Member::Theta(best) = class.best_response(0, &samples, &pi, TieBreak::First, &mut rng) else {
+                panic!("linear class returns θ")
+            };
+            let best_value = objective(&best);
+            for _ in 0..2000 {
+                let t: Vec<f64> = match &set {
+                    ThetaSet::Box { lo, hi } => {
+                        (0..d).map(|j| lo[j] + rng.uniform() * (hi[j] - lo[j])).collect()
+                    }
+                    ThetaSet::Ball { center, radius } => {
+                        let v: Vec<f64> = (0..d).map(|_| rng.uniform() * 2.0 - 1.0).collect();
+                        let n = v.iter().map(|x| x * x).sum::<f64>().sqrt().max(1e-9);
+                        let r = radius * rng.uniform();
+                        (0..d).map(|j| center[j] + r * v[j] / n).collect()
+                    }
+                };
+                assert!(objective(&t) <= best_value + 1e-9);
+            }
+        }
+    }
+
+    #[test]
+    fn bad_classes_are_errors() {
+        assert!(FiniteClass::new(1, 1, 2, vec![]).is_err());
+        assert!(FiniteClass::new(1, 1, 2, vec![vec![0.0]]).is_err());
+        assert!(FiniteClass::new(1, 1, 2, vec![vec![0.0, f64::NAN]]).is_err());
+        let set = ThetaSet::Box {
+            lo: vec![1.0],
+            hi: vec![0.0],
+        };
+        assert!(LinearClass::new(1, 1, 2, 1, vec![0.0, 0.0], set).is_err());
+    }
+}

@@ -377,6 +377,14 @@ pub fn suboptimal_expert(horizon: usize, good_action: usize) -> Result<Instance>
     })
 }
 
+/// A point drawn uniformly from the probability simplex of dimension `n` (normalized
+/// exponentials).
+pub fn random_simplex(n: usize, rng: &mut SimRng) -> Vec<f64> {
+    let e: Vec<f64> = (0..n).map(|_| -(1.0 - rng.uniform()).ln()).collect();
+    let t: f64 = e.iter().sum();
+    e.into_iter().map(|v| v / t).collect()
+}
+
 /// A random MDP (rows uniform on the simplex), a random stochastic expert, and a finite class
 /// of `class_size` tables containing `Q^E` (at a random position) plus random tables in
 /// `[0, H]` — realizable by construction.
@@ -393,11 +401,7 @@ pub fn random(
             "need H ≥ 1, S ≥ 1, A ≥ 2, class size ≥ 1",
         ));
     }
-    let simplex = |n: usize, rng: &mut SimRng| -> Vec<f64> {
-        let e: Vec<f64> = (0..n).map(|_| -(1.0 - rng.uniform()).ln()).collect();
-        let t: f64 = e.iter().sum();
-        e.into_iter().map(|v| v / t).collect()
-    };
+    let simplex = random_simplex;
     let mut b = MdpBuilder::new(horizon, n_states, n_actions);
     for (s, p) in simplex(n_states, rng).into_iter().enumerate() {
         b.initial(s, p);

@@ -7,12 +7,9 @@ use ovi_tabular::{evaluate, expected_return, occupancy, Policy, SimRng};
 use proptest::prelude::*;
 
 fn random_policy(h: usize, s: usize, a: usize, rng: &mut SimRng) -> Policy {
-    let mut p = Vec::new();
-    for _ in 0..h * s {
-        let e: Vec<f64> = (0..a).map(|_| -(1.0 - rng.uniform()).ln()).collect();
-        let t: f64 = e.iter().sum();
-        p.extend(e.into_iter().map(|v| v / t));
-    }
+    let p = (0..h * s)
+        .flat_map(|_| ovi_tabular::instances::random_simplex(a, rng))
+        .collect();
     Policy::new(h, s, a, p).unwrap()
 }
 
@@ -40,11 +37,7 @@ proptest! {
     #[test]
     fn discounted_pdl(seed in 0u64..1_000_000, s in 1usize..7, a in 2usize..5, g in 0.0f64..0.95) {
         let mut rng = SimRng::new(seed);
-        let simplex = |n: usize, rng: &mut SimRng| -> Vec<f64> {
-            let e: Vec<f64> = (0..n).map(|_| -(1.0 - rng.uniform()).ln()).collect();
-            let t: f64 = e.iter().sum();
-            e.into_iter().map(|v| v / t).collect()
-        };
+        let simplex = ovi_tabular::instances::random_simplex;
         let init = simplex(s, &mut rng);
         let trans: Vec<f64> = (0..s * a).flat_map(|_| simplex(s, &mut rng)).collect();
         let rew: Vec<f64> = (0..s * a).map(|_| rng.uniform()).collect();

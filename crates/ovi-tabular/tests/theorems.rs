@@ -150,11 +150,7 @@ fn arbitrary_nu_and_raovi_reach_epsilon() {
 fn discounted_q_ovi_reaches_epsilon() {
     let (s, a, gamma, eps) = (5usize, 3usize, 0.6, 0.15);
     let mut rng = SimRng::new(77);
-    let simplex = |n: usize, rng: &mut SimRng| -> Vec<f64> {
-        let e: Vec<f64> = (0..n).map(|_| -(1.0 - rng.uniform()).ln()).collect();
-        let t: f64 = e.iter().sum();
-        e.into_iter().map(|v| v / t).collect()
-    };
+    let simplex = ovi_tabular::instances::random_simplex;
     let mut total = 0.0;
     for _ in 0..SEEDS {
         let init = simplex(s, &mut rng);

@@ -1,0 +1,36 @@
+//! `ovi-nn`: a small, fast, allocation-free engine for the tiny dense networks of the OVI
+//! paper (2×64 tanh experts, learners down to width 2).
+//!
+//! Key types:
+//! - [`Mlp`]: any depth/width, tanh or relu hidden layers, linear output, f32, all
+//!   parameters in one flat vector in PyTorch's order ([`LayerRange`]).
+//! - [`Workspace`]: reusable activations for batched [`Mlp::forward`] / [`Mlp::backward`]
+//!   over row-major batches; backward *adds* into a flat gradient buffer.
+//! - [`init`]: PyTorch's default `nn.Linear` init ([`Mlp::torch_default`]) and SB3's
+//!   orthogonal init ([`Mlp::orthogonal`]), seeded (ChaCha8).
+//! - [`Adam`] / [`AdamConfig`]: Adam and AdamW in `torch.optim`'s exact operation order;
+//!   [`clip_grad_norm`] as `clip_grad_norm_`.
+//! - [`loss`]: losses returning the value and writing dL/d(output): cross-entropy (hard
+//!   and soft targets), the OVI/SPOIL linear objective, MSE/Huber TD losses, PPO's clipped
+//!   surrogate with entropy, value MSE; softmax helpers, argmax, sampling.
+//! - [`Trainer`]: network + workspace + gradients + Adam for one-call training steps.
+//! - [`io`]: safetensors weight files with `nn.Sequential` names and JSON metadata.
+//!
+//! Internally activations are feature-major so every matrix product runs along the batch;
+//! products go to `gemm` or `faer` by shape (measurements in `matmul.rs`). Everything is
+//! single-threaded and deterministic: same inputs and seed give bit-identical results.
+
+mod error;
+pub mod init;
+pub mod io;
+pub mod loss;
+mod matmul;
+mod mlp;
+mod optim;
+mod trainer;
+
+pub use error::{NnError, Result};
+pub use loss::PpoLoss;
+pub use mlp::{tanh_f32, zero, Activation, LayerRange, Mlp, Workspace};
+pub use optim::{clip_grad_norm, clip_grad_norm_multi, Adam, AdamConfig};
+pub use trainer::{StepOutcome, Trainer};

@@ -1,0 +1,387 @@
+//! Losses as "value + gradient with respect to the network output", plus softmax helpers.
+//!
+//! Every loss takes the row-major network output `[n × a]`, returns the scalar loss (summed
+//! in f64, reduced by the mean over rows as PyTorch's default `reduction='mean'`), and
+//! OVERWRITES `grad` (same shape) with dL/d(output), ready for [`crate::Mlp::backward`].
+//! None allocates. Shapes and labels are checked; violations are [`NnError`]s.
+
+use crate::error::{check_len, NnError, Result};
+
+fn check_shape(what: &'static str, out: &[f32], n: usize, a: usize, grad: &[f32]) -> Result<()> {
+    if a == 0 {
+        return Err(NnError::Value { what, msg: "zero output columns".into() });
+    }
+    check_len(what, out.len(), n * a)?;
+    check_len("grad", grad.len(), n * a)
+}
+
+fn check_index(what: &'static str, row: usize, index: usize, len: usize) -> Result<()> {
+    if index < len {
+        Ok(())
+    } else {
+        Err(NnError::Index { what, row, index, len })
+    }
+}
+
+/// Writes softmax(`z`) into `p` (numerically stable; same length) and returns
+/// `(max, log Σ exp(z − max))`, so `log_softmax(z)_k = z_k − max − lse`.
+#[inline]
+fn softmax_into(z: &[f32], p: &mut [f32]) -> (f32, f32) {
+    let max = z.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+    let mut s = 0.0f32;
+    for (pk, &zk) in p.iter_mut().zip(z) {
+        let e = (zk - max).exp();
+        *pk = e;
+        s += e;
+    }
+    let inv = 1.0 / s;
+    p.iter_mut().for_each(|v| *v *= inv);
+    (max, s.ln())
+}
+
+/// Softmax of one row into `out`.
+pub fn softmax_row(logits: &[f32], out: &mut [f32]) -> Result<()> {
+    check_len("softmax out", out.len(), logits.len())?;
+    if !logits.is_empty() {
+        softmax_into(logits, out);
+    }
+    Ok(())
+}
+
+/// Log-softmax of one row into `out` (`z − max − log Σ exp(z − max)`, as torch).
+pub fn log_softmax_row(logits: &[f32], out: &mut [f32]) -> Result<()> {
+    check_len("log_softmax out", out.len(), logits.len())?;
+    if logits.is_empty() {
+        return Ok(());
+    }
+    let (max, lse) = softmax_into(logits, out);
+    for (o, &z) in out.iter_mut().zip(logits) {
+        *o = z - max - lse;
+    }
+    Ok(())
+}
+
+/// Row-wise softmax of a row-major `[n × a]` matrix.
+pub fn softmax(logits: &[f32], a: usize, out: &mut [f32]) -> Result<()> {
+    check_len("softmax out", out.len(), logits.len())?;
+    if a == 0 || logits.len() % a != 0 {
+        return Err(NnError::Value { what: "softmax columns", msg: format!("{a} does not divide {}", logits.len()) });
+    }
+    for (z, o) in logits.chunks_exact(a).zip(out.chunks_exact_mut(a)) {
+        softmax_into(z, o);
+    }
+    Ok(())
+}
+
+/// Row-wise log-softmax of a row-major `[n × a]` matrix.
+pub fn log_softmax(logits: &[f32], a: usize, out: &mut [f32]) -> Result<()> {
+    check_len("log_softmax out", out.len(), logits.len())?;
+    if a == 0 || logits.len() % a != 0 {
+        return Err(NnError::Value { what: "log_softmax columns", msg: format!("{a} does not divide {}", logits.len()) });
+    }
+    for (z, o) in logits.chunks_exact(a).zip(out.chunks_exact_mut(a)) {
+        log_softmax_row(z, o)?;
+    }
+    Ok(())
+}
+
+/// Index of the largest element (the first one on ties, as `torch.argmax`); NaN is never
+/// chosen over a number. 0 for an empty row.
+pub fn argmax(row: &[f32]) -> usize {
+    let mut best = 0;
+    for (i, &v) in row.iter().enumerate() {
+        if v > row[best] || row[best].is_nan() && !v.is_nan() {
+            best = i;
+        }
+    }
+    best
+}
+
+/// Samples an action from categorical logits by inverting the CDF at `u ∈ [0, 1)`
+/// (the caller supplies `u` from its own seeded RNG, so sampling is deterministic).
+/// Allocation-free: the running softmax is recomputed on the fly.
+pub fn sample_from_logits(logits: &[f32], u: f64) -> usize {
+    if logits.is_empty() {
+        return 0;
+    }
+    let max = logits.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+    let total: f64 = logits.iter().map(|&z| ((z - max) as f64).exp()).sum();
+    let target = u.clamp(0.0, 1.0) * total;
+    let mut acc = 0.0f64;
+    for (k, &z) in logits.iter().enumerate() {
+        acc += ((z - max) as f64).exp();
+        if target < acc {
+            return k;
+        }
+    }
+    // u·total landed at the very end through rounding: the last action with mass.
+    logits.iter().rposition(|&z| z > f32::NEG_INFINITY).unwrap_or(logits.len() - 1)
+}
+
+/// `F.cross_entropy(logits, targets)`: mean over rows of −log softmax(z)[target].
+pub fn cross_entropy(logits: &[f32], n: usize, a: usize, targets: &[usize], grad: &mut [f32]) -> Result<f32> {
+    check_shape("cross_entropy logits", logits, n, a, grad)?;
+    check_len("cross_entropy targets", targets.len(), n)?;
+    let inv_n = 1.0 / n as f32;
+    let mut total = 0.0f64;
+    for (i, ((z, g), &t)) in logits.chunks_exact(a).zip(grad.chunks_exact_mut(a)).zip(targets).enumerate() {
+        check_index("cross_entropy targets", i, t, a)?;
+        let (max, lse) = softmax_into(z, g);
+        total += (max + lse - z[t]) as f64;
+        g[t] -= 1.0;
+        g.iter_mut().for_each(|v| *v *= inv_n);
+    }
+    Ok((total / n.max(1) as f64) as f32)
+}
+
+/// `F.cross_entropy(logits, probs)` with a target distribution per row (soft labels):
+/// mean over rows of −Σ_k p_k log softmax(z)_k. Gradient (Σp)·softmax − p, over n.
+pub fn cross_entropy_soft(logits: &[f32], n: usize, a: usize, target_probs: &[f32], grad: &mut [f32]) -> Result<f32> {
+    check_shape("cross_entropy_soft logits", logits, n, a, grad)?;
+    check_len("cross_entropy_soft target_probs", target_probs.len(), n * a)?;
+    let inv_n = 1.0 / n as f32;
+    let mut total = 0.0f64;
+    for ((z, g), p) in logits.chunks_exact(a).zip(grad.chunks_exact_mut(a)).zip(target_probs.chunks_exact(a)) {
+        let (max, lse) = softmax_into(z, g);
+        let mut psum = 0.0f32;
+        for (&pk, &zk) in p.iter().zip(z) {
+            total -= (pk * (zk - max - lse)) as f64;
+            psum += pk;
+        }
+        for (gk, &pk) in g.iter_mut().zip(p) {
+            *gk = (psum * *gk - pk) * inv_n;
+        }
+    }
+    Ok((total / n.max(1) as f64) as f32)
+}
+
+/// The OVI/SPOIL linear objective, as a loss to minimize:
+/// `loss = −mean_i (Q(s_i, a_E,i) − Σ_a π(a|s_i) Q(s_i, a))`, with `pi` a FIXED row-major
+/// `[n × a]` probability matrix (no gradient flows into it). dL/dQ = (π − onehot(a_E)) / n.
+pub fn ovi_linear_loss(q: &[f32], n: usize, a: usize, expert_actions: &[usize], pi: &[f32], grad: &mut [f32]) -> Result<f32> {
+    check_shape("ovi_linear_loss q", q, n, a, grad)?;
+    check_len("ovi_linear_loss expert_actions", expert_actions.len(), n)?;
+    check_len("ovi_linear_loss pi", pi.len(), n * a)?;
+    let inv_n = 1.0 / n as f32;
+    let mut total = 0.0f64;
+    for (i, (((qr, g), p), &ae)) in q.chunks_exact(a).zip(grad.chunks_exact_mut(a)).zip(pi.chunks_exact(a)).zip(expert_actions).enumerate() {
+        check_index("ovi_linear_loss expert_actions", i, ae, a)?;
+        let mut expect = 0.0f32;
+        for ((gk, &pk), &qk) in g.iter_mut().zip(p).zip(qr) {
+            expect += pk * qk;
+            *gk = pk * inv_n;
+        }
+        g[ae] -= inv_n;
+        total -= (qr[ae] - expect) as f64;
+    }
+    Ok((total / n.max(1) as f64) as f32)
+}
+
+fn selected_td(
+    what: &'static str,
+    q: &[f32],
+    n: usize,
+    a: usize,
+    actions: &[usize],
+    targets: &[f32],
+    grad: &mut [f32],
+    f: impl Fn(f32) -> (f32, f32),
+) -> Result<f32> {
+    check_shape(what, q, n, a, grad)?;
+    check_len("td actions", actions.len(), n)?;
+    check_len("td targets", targets.len(), n)?;
+    let inv_n = 1.0 / n as f32;
+    let mut total = 0.0f64;
+    for (i, ((qr, g), (&act, &t))) in q.chunks_exact(a).zip(grad.chunks_exact_mut(a)).zip(actions.iter().zip(targets)).enumerate() {
+        check_index("td actions", i, act, a)?;
+        g.fill(0.0);
+        let (l, dl) = f(qr[act] - t);
+        total += l as f64;
+        g[act] = dl * inv_n;
+    }
+    Ok((total / n.max(1) as f64) as f32)
+}
+
+/// `F.mse_loss(q.gather(1, actions), targets)`: TD regression on the chosen actions.
+pub fn mse_selected(q: &[f32], n: usize, a: usize, actions: &[usize], targets: &[f32], grad: &mut [f32]) -> Result<f32> {
+    selected_td("mse_selected q", q, n, a, actions, targets, grad, |d| (d * d, 2.0 * d))
+}
+
+/// `F.smooth_l1_loss(q.gather(1, actions), targets)` (beta = 1; SB3's DQN loss):
+/// ½d² for |d| < 1, |d| − ½ otherwise.
+pub fn huber_selected(q: &[f32], n: usize, a: usize, actions: &[usize], targets: &[f32], grad: &mut [f32]) -> Result<f32> {
+    selected_td("huber_selected q", q, n, a, actions, targets, grad, |d| {
+        if d.abs() < 1.0 {
+            (0.5 * d * d, d)
+        } else {
+            (d.abs() - 0.5, d.signum())
+        }
+    })
+}
+
+/// `F.mse_loss(returns, values)` for a value head `[n × 1]` (SB3 PPO's value loss,
+/// before `vf_coef`). Gradient 2(v − r)/n.
+pub fn value_mse(values: &[f32], returns: &[f32], grad: &mut [f32]) -> Result<f32> {
+    let n = values.len();
+    check_len("value_mse returns", returns.len(), n)?;
+    check_len("grad", grad.len(), n)?;
+    let inv_n = 1.0 / n as f32;
+    let mut total = 0.0f64;
+    for ((g, &v), &r) in grad.iter_mut().zip(values).zip(returns) {
+        let d = v - r;
+        total += (d * d) as f64;
+        *g = 2.0 * d * inv_n;
+    }
+    Ok((total / n.max(1) as f64) as f32)
+}
+
+/// Components of [`ppo_clipped`]'s loss and SB3's logged diagnostics.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PpoLoss {
+    /// `policy_loss + ent_coef · entropy_loss` (what `grad` is the gradient of).
+    pub loss: f32,
+    /// `−mean(min(A·r, A·clip(r, 1−ε, 1+ε)))`.
+    pub policy_loss: f32,
+    /// `−mean(H(π(·|s)))`.
+    pub entropy_loss: f32,
+    /// SB3's `approx_kl`: `mean((r − 1) − log r)`.
+    pub approx_kl: f32,
+    /// Fraction of rows with `|r − 1| > ε`.
+    pub clip_fraction: f32,
+}
+
+/// PPO's clipped surrogate plus entropy bonus for a categorical policy, as SB3 computes
+/// it: `ratio = exp(log π(a|s) − old_log_prob)`; loss = −mean(min(A·r, A·clip(r, 1±ε)))
+/// − ent_coef·mean(H). The gradient follows torch's autograd exactly, including
+/// `torch.min`'s tie rule (the gradient is split half/half when both branches are equal,
+/// i.e. whenever r is inside the clip range) and `clamp`'s pass-through at the bounds.
+/// Advantage normalization is the caller's job (SB3 does it per minibatch).
+#[allow(clippy::too_many_arguments)]
+pub fn ppo_clipped(
+    logits: &[f32],
+    n: usize,
+    a: usize,
+    actions: &[usize],
+    old_log_probs: &[f32],
+    advantages: &[f32],
+    clip_range: f32,
+    ent_coef: f32,
+    grad: &mut [f32],
+) -> Result<PpoLoss> {
+    check_shape("ppo logits", logits, n, a, grad)?;
+    check_len("ppo actions", actions.len(), n)?;
+    check_len("ppo old_log_probs", old_log_probs.len(), n)?;
+    check_len("ppo advantages", advantages.len(), n)?;
+    if !(clip_range >= 0.0 && clip_range.is_finite()) {
+        return Err(NnError::Value { what: "clip_range", msg: format!("{clip_range} (must be finite and ≥ 0)") });
+    }
+    let inv_n = 1.0 / n as f32;
+    let (lo, hi) = (1.0 - clip_range, 1.0 + clip_range);
+    let (mut pl, mut ent, mut kl, mut clipped) = (0.0f64, 0.0f64, 0.0f64, 0usize);
+    for (i, (z, g)) in logits.chunks_exact(a).zip(grad.chunks_exact_mut(a)).enumerate() {
+        let act = actions[i];
+        check_index("ppo actions", i, act, a)?;
+        let (max, lse) = softmax_into(z, g); // g now holds p
+        let log_p = z[act] - max - lse;
+        let log_ratio = log_p - old_log_probs[i];
+        let ratio = log_ratio.exp();
+        let adv = advantages[i];
+        let s1 = adv * ratio;
+        let rc = ratio.clamp(lo, hi);
+        let s2 = adv * rc;
+        pl -= s1.min(s2) as f64;
+        kl += ((ratio - 1.0) - log_ratio) as f64;
+        if (ratio - 1.0).abs() > clip_range {
+            clipped += 1;
+        }
+        // d min(s1, s2) / d ratio, with torch's tie split and clamp's mask.
+        let clamp_pass = if (lo..=hi).contains(&ratio) { 1.0 } else { 0.0 };
+        let dmin = if s1 < s2 {
+            adv
+        } else if s1 > s2 {
+            adv * clamp_pass
+        } else {
+            0.5 * adv + 0.5 * adv * clamp_pass
+        };
+        // d policy_loss / d log_p = −dmin · ratio / n.
+        let dlp = -dmin * ratio * inv_n;
+        // Entropy H = −Σ p log p; dH/dz_k = −p_k (log p_k + H).
+        let mut h = 0.0f32;
+        for (&pk, &zk) in g.iter().zip(z) {
+            let lpk = zk - max - lse;
+            if pk > 0.0 {
+                h -= pk * lpk;
+            }
+        }
+        ent += h as f64;
+        for (gk, &zk) in g.iter_mut().zip(z) {
+            let pk = *gk;
+            let lpk = zk - max - lse;
+            // policy part: dlp · (1[k=a] − p_k); entropy_loss = −mean H part: ent_coef · p_k (log p_k + H) / n.
+            *gk = -dlp * pk + ent_coef * pk * (lpk + h) * inv_n;
+        }
+        g[act] += dlp;
+    }
+    let nn = n.max(1) as f64;
+    let policy_loss = (pl / nn) as f32;
+    let entropy_loss = (-ent / nn) as f32;
+    Ok(PpoLoss {
+        loss: policy_loss + ent_coef * entropy_loss,
+        policy_loss,
+        entropy_loss,
+        approx_kl: (kl / nn) as f32,
+        clip_fraction: (clipped as f64 / nn) as f32,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn helpers() {
+        let z = [1.0f32, 3.0, 2.0];
+        let mut p = [0.0; 3];
+        softmax_row(&z, &mut p).unwrap();
+        assert!((p.iter().sum::<f32>() - 1.0).abs() < 1e-6);
+        let mut lp = [0.0; 3];
+        log_softmax_row(&z, &mut lp).unwrap();
+        for (a, b) in p.iter().zip(lp) {
+            assert!((a.ln() - b).abs() < 1e-6);
+        }
+        assert_eq!(argmax(&z), 1);
+        assert_eq!(argmax(&[2.0, 2.0]), 0);
+        assert_eq!(argmax(&[f32::NAN, 1.0]), 1);
+        // Inverse CDF: u below p0 → 0, just above p0+p1 → 2.
+        assert_eq!(sample_from_logits(&z, 0.0), 0);
+        assert_eq!(sample_from_logits(&z, (p[0] as f64) * 0.999), 0);
+        assert_eq!(sample_from_logits(&z, (p[0] + p[1]) as f64 * 1.0001), 2);
+        assert_eq!(sample_from_logits(&z, 0.999_999_999), 2);
+        assert_eq!(sample_from_logits(&[0.0, f32::NEG_INFINITY], 0.9999999), 0);
+    }
+
+    #[test]
+    fn errors_name_the_argument() {
+        let mut g = [0.0; 4];
+        let e = cross_entropy(&[0.0; 4], 2, 2, &[0, 2], &mut g).unwrap_err();
+        assert_eq!(e.to_string(), "cross_entropy targets[1] = 2 is out of range 0..2");
+        let e = cross_entropy(&[0.0; 4], 2, 2, &[0], &mut g).unwrap_err();
+        assert!(e.to_string().contains("cross_entropy targets"), "{e}");
+        assert!(ppo_clipped(&[0.0; 4], 2, 2, &[0, 1], &[0.0; 2], &[0.0; 2], -0.1, 0.0, &mut g).is_err());
+    }
+
+    #[test]
+    fn sampling_frequencies_match_softmax() {
+        let z = [0.5f32, -1.0, 1.5, 0.0];
+        let mut p = [0.0; 4];
+        softmax_row(&z, &mut p).unwrap();
+        let mut counts = [0usize; 4];
+        let m = 100_000;
+        for i in 0..m {
+            counts[sample_from_logits(&z, (i as f64 + 0.5) / m as f64)] += 1;
+        }
+        for k in 0..4 {
+            assert!((counts[k] as f64 / m as f64 - p[k] as f64).abs() < 1e-4);
+        }
+    }
+}

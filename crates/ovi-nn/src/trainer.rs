@@ -1,0 +1,72 @@
+//! `Trainer`: a network with everything one Adam step needs, preallocated.
+
+use crate::error::Result;
+use crate::mlp::{zero, Mlp, Workspace};
+use crate::optim::{clip_grad_norm, Adam, AdamConfig};
+
+/// What [`Trainer::step`] reports.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepOutcome<T> {
+    /// Whatever the loss closure returned (the loss value, or e.g. [`crate::PpoLoss`]).
+    pub value: T,
+    /// Gradient norm before clipping, when `max_grad_norm` is set.
+    pub grad_norm: Option<f32>,
+}
+
+/// A network plus its workspace, gradient buffer, output-gradient buffer and Adam state.
+/// [`Trainer::step`] = forward → loss → backward → optional clip → Adam, with no
+/// allocation once the largest batch has been seen (tested with a counting allocator).
+#[derive(Clone, Debug)]
+pub struct Trainer {
+    pub mlp: Mlp,
+    pub opt: Adam,
+    /// `Some(c)`: `clip_grad_norm_(c)` before every update.
+    pub max_grad_norm: Option<f32>,
+    ws: Workspace,
+    grads: Vec<f32>,
+    d_out: Vec<f32>,
+}
+
+impl Trainer {
+    pub fn new(mlp: Mlp, cfg: AdamConfig, max_rows: usize) -> Result<Self> {
+        let opt = Adam::new(mlp.num_params(), cfg)?;
+        let ws = mlp.workspace(max_rows);
+        let grads = vec![0.0; mlp.num_params()];
+        let d_out = vec![0.0; max_rows.max(1) * mlp.output_dim()];
+        Ok(Trainer { mlp, opt, max_grad_norm: None, ws, grads, d_out })
+    }
+
+    /// Sets gradient clipping (builder style).
+    pub fn with_max_grad_norm(mut self, max_norm: f32) -> Self {
+        self.max_grad_norm = Some(max_norm);
+        self
+    }
+
+    /// Inference on the current parameters (row-major in and out).
+    pub fn forward(&mut self, x: &[f32], n: usize) -> Result<&[f32]> {
+        self.mlp.forward(x, n, &mut self.ws)
+    }
+
+    /// Gradients of the last step (after clipping).
+    pub fn grads(&self) -> &[f32] {
+        &self.grads
+    }
+
+    /// One optimization step on the batch `x` (`[n × input_dim]`). `loss(output, d_out)`
+    /// receives the row-major output and must write dL/d(output) into `d_out` (every
+    /// function in [`crate::loss`] does); its return value is passed back.
+    pub fn step<T>(&mut self, x: &[f32], n: usize, loss: impl FnOnce(&[f32], &mut [f32]) -> Result<T>) -> Result<StepOutcome<T>> {
+        let k = n * self.mlp.output_dim();
+        if self.d_out.len() < k {
+            self.d_out.resize(k, 0.0);
+        }
+        let out = self.mlp.forward(x, n, &mut self.ws)?;
+        let d_out = &mut self.d_out[..k];
+        let value = loss(out, d_out)?;
+        zero(&mut self.grads);
+        self.mlp.backward(&mut self.ws, d_out, &mut self.grads)?;
+        let grad_norm = self.max_grad_norm.map(|c| clip_grad_norm(&mut self.grads, c));
+        self.opt.step(self.mlp.params_mut(), &self.grads)?;
+        Ok(StepOutcome { value, grad_norm })
+    }
+}

@@ -268,22 +268,52 @@ pub(crate) fn sum8(x: &[f32]) -> f32 {
 }
 
 fn apply_activation(act: Activation, x: &mut [f32]) {
-    match act {
-        Activation::Tanh => x.iter_mut().for_each(|v| *v = tanh_f32(*v)),
-        Activation::Relu => x.iter_mut().for_each(|v| *v = v.max(0.0)),
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: AVX2 presence checked just above.
+        return unsafe { simd::act_avx2(act, x) };
     }
+    act_impl(act, x)
 }
 
 /// δ ← δ ⊙ f'(pre-activation), written with the post-activation `y` as PyTorch does:
 /// tanh' = 1 − y², relu' = [y > 0].
 fn apply_activation_grad(act: Activation, y: &[f32], delta: &mut [f32]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: AVX2 presence checked just above.
+        return unsafe { simd::act_grad_avx2(act, y, delta) };
+    }
+    act_grad_impl(act, y, delta)
+}
+
+/// AVX2 builds of the element-wise loops (no FMA, so bit-identical to the baseline build).
+#[cfg(target_arch = "x86_64")]
+mod simd {
+    use super::*;
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn act_avx2(act: Activation, x: &mut [f32]) {
+        act_impl(act, x)
+    }
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn act_grad_avx2(act: Activation, y: &[f32], delta: &mut [f32]) {
+        act_grad_impl(act, y, delta)
+    }
+}
+
+#[inline(always)]
+fn act_impl(act: Activation, x: &mut [f32]) {
+    match act {
+        Activation::Tanh => x.iter_mut().for_each(|v| *v = tanh_f32(*v)),
+        Activation::Relu => x.iter_mut().for_each(|v| *v = if *v > 0.0 { *v } else { 0.0 }),
+    }
+}
+
+#[inline(always)]
+fn act_grad_impl(act: Activation, y: &[f32], delta: &mut [f32]) {
     match act {
         Activation::Tanh => delta.iter_mut().zip(y).for_each(|(d, &y)| *d *= 1.0 - y * y),
-        Activation::Relu => delta.iter_mut().zip(y).for_each(|(d, &y)| {
-            if y <= 0.0 {
-                *d = 0.0
-            }
-        }),
+        Activation::Relu => delta.iter_mut().zip(y).for_each(|(d, &y)| *d = if y > 0.0 { *d } else { 0.0 }),
     }
 }
 
@@ -304,13 +334,16 @@ pub fn tanh_f32(x: f32) -> f32 {
     const B2: f32 = 2.268_434_7e-3;
     const B4: f32 = 1.185_347_1e-4;
     const B6: f32 = 1.198_258_4e-6;
-    let xc = x.clamp(-9.0, 9.0);
+    // Plain compares and selects (no f32::clamp / abs calls) so LLVM vectorizes the loop;
+    // NaN falls through every compare and stays NaN.
+    let xc = if x > 9.0 { 9.0 } else if x < -9.0 { -9.0 } else { x };
     let x2 = xc * xc;
     let p = ((((((A13 * x2 + A11) * x2 + A9) * x2 + A7) * x2 + A5) * x2 + A3) * x2 + A1) * xc;
     let q = ((B6 * x2 + B4) * x2 + B2) * x2 + B0;
-    let r = (p / q).clamp(-1.0, 1.0);
+    let r = p / q;
+    let r = if r > 1.0 { 1.0 } else if r < -1.0 { -1.0 } else { r };
     // Tiny inputs: tanh(x) = x to f32 precision (keeps the relative error small).
-    if x.abs() < 4e-4 {
+    if x < 4e-4 && x > -4e-4 {
         x
     } else {
         r
@@ -410,6 +443,7 @@ mod tests {
         assert!(worst_rel < 1e-6, "max rel error {worst_rel}");
         assert_eq!(tanh_f32(100.0), 1.0);
         assert_eq!(tanh_f32(-100.0), -1.0);
+        assert!(tanh_f32(f32::NAN).is_nan());
     }
 
     #[test]

@@ -27,6 +27,7 @@ pub mod loss;
 mod matmul;
 mod mlp;
 mod optim;
+mod simd;
 mod trainer;
 
 pub use error::{NnError, Result};

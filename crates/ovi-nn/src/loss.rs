@@ -6,6 +6,7 @@
 //! None allocates. Shapes and labels are checked; violations are [`NnError`]s.
 
 use crate::error::{check_len, NnError, Result};
+use crate::simd::{exp_f32, ln_f32, multiversion};
 
 fn check_shape(what: &'static str, out: &[f32], n: usize, a: usize, grad: &[f32]) -> Result<()> {
     if a == 0 {
@@ -30,13 +31,13 @@ fn softmax_into(z: &[f32], p: &mut [f32]) -> (f32, f32) {
     let max = z.iter().copied().fold(f32::NEG_INFINITY, f32::max);
     let mut s = 0.0f32;
     for (pk, &zk) in p.iter_mut().zip(z) {
-        let e = (zk - max).exp();
+        let e = exp_f32(zk - max);
         *pk = e;
         s += e;
     }
     let inv = 1.0 / s;
     p.iter_mut().for_each(|v| *v *= inv);
-    (max, s.ln())
+    (max, ln_f32(s))
 }
 
 /// Softmax of one row into `out`.
@@ -118,20 +119,70 @@ pub fn sample_from_logits(logits: &[f32], u: f64) -> usize {
     logits.iter().rposition(|&z| z > f32::NEG_INFINITY).unwrap_or(logits.len() - 1)
 }
 
+/// Rows per block in [`cross_entropy`]: the block's exp and ln run as whole-slice
+/// vector loops instead of per-row scalar calls (the width-2 step's largest cost).
+const BLOCK: usize = 64;
+
 /// `F.cross_entropy(logits, targets)`: mean over rows of −log softmax(z)[target].
 pub fn cross_entropy(logits: &[f32], n: usize, a: usize, targets: &[usize], grad: &mut [f32]) -> Result<f32> {
     check_shape("cross_entropy logits", logits, n, a, grad)?;
     check_len("cross_entropy targets", targets.len(), n)?;
+    for (i, &t) in targets.iter().enumerate() {
+        check_index("cross_entropy targets", i, t, a)?;
+    }
+    let total = cross_entropy_core(logits, n, a, targets, grad);
+    Ok((total / n.max(1) as f64) as f32)
+}
+
+multiversion! {
+    /// The checked-input body of [`cross_entropy`]; returns the summed loss. Common class
+    /// counts get their own constant-`a` copy so the per-row loops unroll.
+    fn cross_entropy_core(logits: &[f32], n: usize, a: usize, targets: &[usize], grad: &mut [f32]) -> f64 {
+        match a {
+            2 => ce_blocks(logits, n, 2, targets, grad),
+            3 => ce_blocks(logits, n, 3, targets, grad),
+            4 => ce_blocks(logits, n, 4, targets, grad),
+            _ => ce_blocks(logits, n, a, targets, grad),
+        }
+    }
+}
+
+#[inline(always)]
+fn ce_blocks(logits: &[f32], n: usize, a: usize, targets: &[usize], grad: &mut [f32]) -> f64 {
     let inv_n = 1.0 / n as f32;
     let mut total = 0.0f64;
-    for (i, ((z, g), &t)) in logits.chunks_exact(a).zip(grad.chunks_exact_mut(a)).zip(targets).enumerate() {
-        check_index("cross_entropy targets", i, t, a)?;
-        let (max, lse) = softmax_into(z, g);
-        total += (max + lse - z[t]) as f64;
-        g[t] -= 1.0;
-        g.iter_mut().for_each(|v| *v *= inv_n);
+    let mut mx = [0.0f32; BLOCK];
+    let mut ls = [0.0f32; BLOCK];
+    let mut inv = [0.0f32; BLOCK];
+    for r0 in (0..n).step_by(BLOCK) {
+        let rows = (n - r0).min(BLOCK);
+        let z = &logits[r0 * a..(r0 + rows) * a];
+        let g = &mut grad[r0 * a..(r0 + rows) * a];
+        for ((zr, gr), m) in z.chunks_exact(a).zip(g.chunks_exact_mut(a)).zip(mx.iter_mut()) {
+            *m = zr.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+            for (gk, &zk) in gr.iter_mut().zip(zr) {
+                *gk = zk - *m;
+            }
+        }
+        g.iter_mut().for_each(|v| *v = exp_f32(*v));
+        for (gr, s) in g.chunks_exact(a).zip(ls.iter_mut()) {
+            *s = gr.iter().sum();
+        }
+        for (v, &s) in inv[..rows].iter_mut().zip(&ls[..rows]) {
+            *v = inv_n / s;
+        }
+        ls[..rows].iter_mut().for_each(|v| *v = ln_f32(*v));
+        let mut block_total = 0.0f32;
+        for (r, gr) in g.chunks_exact_mut(a).enumerate() {
+            let t = targets[r0 + r];
+            // −log softmax(z)_t = ln Σ e^(z−max) − (z_t − max)
+            block_total += ls[r] - (z[r * a + t] - mx[r]);
+            gr.iter_mut().for_each(|v| *v *= inv[r]);
+            gr[t] -= inv_n;
+        }
+        total += block_total as f64;
     }
-    Ok((total / n.max(1) as f64) as f32)
+    total
 }
 
 /// `F.cross_entropy(logits, probs)` with a target distribution per row (soft labels):

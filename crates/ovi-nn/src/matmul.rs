@@ -31,6 +31,8 @@
 //! three dimensions are ≥ 32, where it is ~1.5× faster than gemm (the 64×64 layer).
 //! Hand-written loops never won, so there are none.
 
+use crate::simd::multiversion;
+
 /// A strided matrix operand: element (i, j) at `data[i * rs + j * cs]`.
 #[derive(Clone, Copy)]
 pub(crate) struct Op<'a> {
@@ -79,10 +81,10 @@ pub(crate) fn matmul(m: usize, k: usize, n: usize, a: Op<'_>, b: Op<'_>, c: &mut
         }
     } else if b.cs == 1 {
         // Long rows of B and C (the batch): forward and input-gradient products.
-        dispatch!(wide(m, k, n, a, b.data, b.rs, c, ldc, accumulate));
+        wide(m, k, n, a, b.data, b.rs, c, ldc, accumulate);
     } else if a.cs == 1 && b.rs == 1 {
         // A·Bᵀ with long rows in both (the batch reduction of weight gradients).
-        dispatch!(dots(m, k, n, a.data, a.rs, b.data, b.cs, c, ldc, accumulate));
+        dots(m, k, n, a.data, a.rs, b.data, b.cs, c, ldc, accumulate);
     } else {
         for i in 0..m {
             for j in 0..n {
@@ -96,50 +98,12 @@ pub(crate) fn matmul(m: usize, k: usize, n: usize, a: Op<'_>, b: Op<'_>, c: &mut
     }
 }
 
-/// Runs a kernel compiled for AVX2 when the CPU has it, else the baseline (SSE2) build of
-/// the same code. No FMA: both builds do the same roundings in the same order, so results
-/// do not depend on the CPU's vector width.
-macro_rules! dispatch {
-    ($f:ident($($arg:expr),*)) => {{
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: AVX2 presence checked just above.
-                unsafe { avx2::$f($($arg),*) }
-            } else {
-                $f::<false>($($arg),*)
-            }
-        }
-        #[cfg(not(target_arch = "x86_64"))]
-        {
-            $f::<false>($($arg),*)
-        }
-    }};
-}
-use dispatch;
-
-#[cfg(target_arch = "x86_64")]
-mod avx2 {
-    use super::Op;
-    #[target_feature(enable = "avx2")]
-    #[allow(clippy::too_many_arguments)]
-    pub(super) unsafe fn wide(m: usize, k: usize, n: usize, a: Op<'_>, b: &[f32], ldb: usize, c: &mut [f32], ldc: usize, acc: bool) {
-        super::wide::<true>(m, k, n, a, b, ldb, c, ldc, acc)
-    }
-    #[target_feature(enable = "avx2")]
-    #[allow(clippy::too_many_arguments)]
-    pub(super) unsafe fn dots(m: usize, k: usize, n: usize, a: &[f32], lda: usize, b: &[f32], ldb: usize, c: &mut [f32], ldc: usize, acc: bool) {
-        super::dots::<true>(m, k, n, a, lda, b, ldb, c, ldc, acc)
-    }
-}
-
 const NR: usize = 16;
 
+multiversion! {
 /// `C[m×n] (+)= A[m×k]·B[k×n]` with B, C row-major and n long: register tiles of
-/// 4 rows × 16 columns, A's entries broadcast. `_AVX` only selects the monomorphized copy.
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn wide<const _AVX: bool>(m: usize, k: usize, n: usize, a: Op<'_>, b: &[f32], ldb: usize, c: &mut [f32], ldc: usize, accumulate: bool) {
+/// 4 rows × 16 columns, A's entries broadcast.
+fn wide(m: usize, k: usize, n: usize, a: Op<'_>, b: &[f32], ldb: usize, c: &mut [f32], ldc: usize, accumulate: bool) {
     let mut i = 0;
     while i < m {
         let rows = (m - i).min(4);
@@ -151,6 +115,8 @@ fn wide<const _AVX: bool>(m: usize, k: usize, n: usize, a: Op<'_>, b: &[f32], ld
         }
         i += rows;
     }
+}
+
 }
 
 #[inline(always)]
@@ -192,11 +158,10 @@ fn wide_rows<const MR: usize>(i0: usize, k: usize, n: usize, a: Op<'_>, b: &[f32
 
 const LANES: usize = 8;
 
+multiversion! {
 /// `C[m×n] (+)= A[m×K]·Bᵀ` where row i of A and row j of B (`[n×K]`) are long contiguous
 /// vectors: 2×2 blocks of dot products, 8 lanes each, lanes summed in a fixed order.
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn dots<const _AVX: bool>(m: usize, kk: usize, n: usize, a: &[f32], lda: usize, b: &[f32], ldb: usize, c: &mut [f32], ldc: usize, accumulate: bool) {
+fn dots(m: usize, kk: usize, n: usize, a: &[f32], lda: usize, b: &[f32], ldb: usize, c: &mut [f32], ldc: usize, accumulate: bool) {
     let body = kk / LANES * LANES;
     let finish = |acc: &[f32; LANES], ar: &[f32], br: &[f32]| -> f32 {
         let mut s = ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]));
@@ -252,6 +217,7 @@ fn dots<const _AVX: bool>(m: usize, kk: usize, n: usize, a: &[f32], lda: usize, 
         }
         i += ri;
     }
+}
 }
 
 #[cfg(test)]

@@ -2,6 +2,7 @@
 
 use crate::error::{check_len, NnError, Result};
 use crate::matmul::{matmul, Op};
+use crate::simd::multiversion;
 use std::ops::Range;
 
 /// Hidden-layer nonlinearity; the output layer is always linear.
@@ -267,53 +268,23 @@ pub(crate) fn sum8(x: &[f32]) -> f32 {
     s
 }
 
-fn apply_activation(act: Activation, x: &mut [f32]) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: AVX2 presence checked just above.
-        return unsafe { simd::act_avx2(act, x) };
-    }
-    act_impl(act, x)
-}
-
-/// δ ← δ ⊙ f'(pre-activation), written with the post-activation `y` as PyTorch does:
-/// tanh' = 1 − y², relu' = [y > 0].
-fn apply_activation_grad(act: Activation, y: &[f32], delta: &mut [f32]) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: AVX2 presence checked just above.
-        return unsafe { simd::act_grad_avx2(act, y, delta) };
-    }
-    act_grad_impl(act, y, delta)
-}
-
-/// AVX2 builds of the element-wise loops (no FMA, so bit-identical to the baseline build).
-#[cfg(target_arch = "x86_64")]
-mod simd {
-    use super::*;
-    #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn act_avx2(act: Activation, x: &mut [f32]) {
-        act_impl(act, x)
-    }
-    #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn act_grad_avx2(act: Activation, y: &[f32], delta: &mut [f32]) {
-        act_grad_impl(act, y, delta)
+multiversion! {
+    fn apply_activation(act: Activation, x: &mut [f32]) {
+        match act {
+            Activation::Tanh => x.iter_mut().for_each(|v| *v = tanh_f32(*v)),
+            Activation::Relu => x.iter_mut().for_each(|v| *v = if *v > 0.0 { *v } else { 0.0 }),
+        }
     }
 }
 
-#[inline(always)]
-fn act_impl(act: Activation, x: &mut [f32]) {
-    match act {
-        Activation::Tanh => x.iter_mut().for_each(|v| *v = tanh_f32(*v)),
-        Activation::Relu => x.iter_mut().for_each(|v| *v = if *v > 0.0 { *v } else { 0.0 }),
-    }
-}
-
-#[inline(always)]
-fn act_grad_impl(act: Activation, y: &[f32], delta: &mut [f32]) {
-    match act {
-        Activation::Tanh => delta.iter_mut().zip(y).for_each(|(d, &y)| *d *= 1.0 - y * y),
-        Activation::Relu => delta.iter_mut().zip(y).for_each(|(d, &y)| *d = if y > 0.0 { *d } else { 0.0 }),
+multiversion! {
+    /// δ ← δ ⊙ f'(pre-activation), written with the post-activation `y` as PyTorch does:
+    /// tanh' = 1 − y², relu' = [y > 0].
+    fn apply_activation_grad(act: Activation, y: &[f32], delta: &mut [f32]) {
+        match act {
+            Activation::Tanh => delta.iter_mut().zip(y).for_each(|(d, &y)| *d *= 1.0 - y * y),
+            Activation::Relu => delta.iter_mut().zip(y).for_each(|(d, &y)| *d = if y > 0.0 { *d } else { 0.0 }),
+        }
     }
 }
 

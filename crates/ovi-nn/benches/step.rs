@@ -7,14 +7,27 @@ use std::time::Instant;
 
 fn main() {
     let n = 1430;
-    let widths: Vec<usize> = std::env::args().skip(1).filter_map(|a| a.parse().ok()).collect();
-    let widths = if widths.is_empty() { vec![2, 8, 64] } else { widths };
-    let x: Vec<f32> = (0..n * 4).map(|i| ((i * 7919 % 1000) as f32) * 2e-3 - 1.0).collect();
+    let widths: Vec<usize> = std::env::args()
+        .skip(1)
+        .filter_map(|a| a.parse().ok())
+        .collect();
+    let widths = if widths.is_empty() {
+        vec![2, 8, 64]
+    } else {
+        widths
+    };
+    let x: Vec<f32> = (0..n * 4)
+        .map(|i| ((i * 7919 % 1000) as f32) * 2e-3 - 1.0)
+        .collect();
     let targets: Vec<usize> = (0..n).map(|i| (i * 31 % 7) % 2).collect();
     for w in widths {
         let mlp = Mlp::torch_default(&[4, w, w, 2], Activation::Tanh, 0).expect("valid sizes");
         let mut tr = Trainer::new(mlp, AdamConfig::adam(1e-3), n).expect("valid config");
-        let mut step = |tr: &mut Trainer| tr.step(&x, n, |o, g| loss::cross_entropy(o, n, 2, &targets, g)).expect("step").value;
+        let step = |tr: &mut Trainer| {
+            tr.step(&x, n, |o, g| loss::cross_entropy(o, n, 2, &targets, g))
+                .expect("step")
+                .value
+        };
         // Calibrate a block to ~0.2 s.
         let t = Instant::now();
         let mut reps = 0;
@@ -32,6 +45,9 @@ fn main() {
             times.push(t.elapsed().as_secs_f64() * 1e3 / reps as f64);
         }
         times.sort_by(|a, b| a.partial_cmp(b).expect("finite"));
-        println!("w={w} ms_per_step={:.5} min={:.5} loss={last:.4}", times[3], times[0]);
+        println!(
+            "w={w} ms_per_step={:.5} min={:.5} loss={last:.4}",
+            times[3], times[0]
+        );
     }
 }

@@ -1,8 +1,12 @@
+//! Per-phase timing (forward / loss / backward / tanh) of one step at batch 1430:
+//! `cargo run --release -p ovi-nn --example prof`.
 use ovi_nn::{loss, Activation, Mlp};
 use std::time::Instant;
 fn main() {
     let n = 1430;
-    let x: Vec<f32> = (0..n * 4).map(|i| ((i * 7919 % 1000) as f32) * 2e-3 - 1.0).collect();
+    let x: Vec<f32> = (0..n * 4)
+        .map(|i| ((i * 7919 % 1000) as f32) * 2e-3 - 1.0)
+        .collect();
     let targets: Vec<usize> = (0..n).map(|i| (i * 31 % 7) % 2).collect();
     for w in [2usize, 8, 64] {
         let mlp = Mlp::torch_default(&[4, w, w, 2], Activation::Tanh, 0).unwrap();
@@ -11,18 +15,29 @@ fn main() {
         let mut d = vec![0.0; n * 2];
         let reps = 2000 / w.max(8) * 8;
         let t = Instant::now();
-        for _ in 0..reps { mlp.forward(&x, n, &mut ws).unwrap(); }
+        for _ in 0..reps {
+            mlp.forward(&x, n, &mut ws).unwrap();
+        }
         let tf = t.elapsed().as_secs_f64() * 1e6 / reps as f64;
         let out = mlp.forward(&x, n, &mut ws).unwrap().to_vec();
         let t = Instant::now();
-        for _ in 0..reps { loss::cross_entropy(&out, n, 2, &targets, &mut d).unwrap(); }
+        for _ in 0..reps {
+            loss::cross_entropy(&out, n, 2, &targets, &mut d).unwrap();
+        }
         let tl = t.elapsed().as_secs_f64() * 1e6 / reps as f64;
         let t = Instant::now();
-        for _ in 0..reps { mlp.backward(&mut ws, &d, &mut g).unwrap(); }
+        for _ in 0..reps {
+            mlp.backward(&mut ws, &d, &mut g).unwrap();
+        }
         let tb = t.elapsed().as_secs_f64() * 1e6 / reps as f64;
         let mut v = vec![0.3f32; n * w];
         let t = Instant::now();
-        for _ in 0..reps { for x in v.iter_mut() { *x = ovi_nn::tanh_f32(*x); } std::hint::black_box(&mut v); }
+        for _ in 0..reps {
+            for x in v.iter_mut() {
+                *x = ovi_nn::tanh_f32(*x);
+            }
+            std::hint::black_box(&mut v);
+        }
         let tt = t.elapsed().as_secs_f64() * 1e6 / reps as f64;
         println!("w={w} forward {tf:.1}us loss {tl:.1}us backward {tb:.1}us tanh(n*w) {tt:.1}us");
     }

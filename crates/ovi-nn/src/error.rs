@@ -9,10 +9,19 @@ pub enum NnError {
     Architecture { sizes: Vec<usize>, msg: String },
     /// A buffer whose length does not match the shapes it was passed with.
     #[error("{what}: expected length {expected}, got {got}")]
-    Length { what: &'static str, expected: usize, got: usize },
+    Length {
+        what: &'static str,
+        expected: usize,
+        got: usize,
+    },
     /// An integer label (action, class) outside `0..len`.
     #[error("{what}[{row}] = {index} is out of range 0..{len}")]
-    Index { what: &'static str, row: usize, index: usize, len: usize },
+    Index {
+        what: &'static str,
+        row: usize,
+        index: usize,
+        len: usize,
+    },
     /// A numeric argument outside its domain (negative learning rate, beta ≥ 1, ...).
     #[error("invalid {what}: {msg}")]
     Value { what: &'static str, msg: String },
@@ -21,13 +30,20 @@ pub enum NnError {
     Workspace(String),
     /// Reading or writing a weight file failed at the OS level.
     #[error("{}: {source}", path.display())]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     /// A weight file is not a valid safetensors file or lacks ovi's metadata.
     #[error("{}: {msg}", path.display())]
     Format { path: PathBuf, msg: String },
     /// A tensor in a weight file is missing, misnamed, of the wrong dtype or shape.
     #[error("{}: tensor `{name}`: {msg}", path.display())]
-    Tensor { path: PathBuf, name: String, msg: String },
+    Tensor {
+        path: PathBuf,
+        name: String,
+        msg: String,
+    },
 }
 
 pub type Result<T, E = NnError> = std::result::Result<T, E>;
@@ -36,6 +52,10 @@ pub(crate) fn check_len(what: &'static str, got: usize, expected: usize) -> Resu
     if got == expected {
         Ok(())
     } else {
-        Err(NnError::Length { what, expected, got })
+        Err(NnError::Length {
+            what,
+            expected,
+            got,
+        })
     }
 }

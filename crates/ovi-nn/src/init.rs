@@ -45,10 +45,18 @@ pub fn torch_default<R: Rng + ?Sized>(mlp: &mut Mlp, rng: &mut R) {
 /// `torch.nn.init.orthogonal_` does: QR of a Gaussian matrix (the tall orientation), Q's
 /// columns sign-fixed so R has a positive diagonal. Modified Gram–Schmidt in f64 yields
 /// exactly that Q.
-pub fn orthogonal_fill<R: Rng + ?Sized>(w: &mut [f32], rows: usize, cols: usize, gain: f64, rng: &mut R) {
+pub fn orthogonal_fill<R: Rng + ?Sized>(
+    w: &mut [f32],
+    rows: usize,
+    cols: usize,
+    gain: f64,
+    rng: &mut R,
+) {
     let (tall, short) = (rows.max(cols), rows.min(cols));
     // q: `short` vectors of length `tall`.
-    let mut q: Vec<Vec<f64>> = (0..short).map(|_| (0..tall).map(|_| normal_f64(rng)).collect()).collect();
+    let mut q: Vec<Vec<f64>> = (0..short)
+        .map(|_| (0..tall).map(|_| normal_f64(rng)).collect())
+        .collect();
     for j in 0..short {
         for i in 0..j {
             let (a, b) = q.split_at_mut(j);
@@ -101,10 +109,19 @@ impl Mlp {
     }
 
     /// A network with SB3's orthogonal initialization, seeded.
-    pub fn orthogonal(sizes: &[usize], activation: Activation, hidden_gain: f64, output_gain: f64, seed: u64) -> Result<Self> {
+    pub fn orthogonal(
+        sizes: &[usize],
+        activation: Activation,
+        hidden_gain: f64,
+        output_gain: f64,
+        seed: u64,
+    ) -> Result<Self> {
         for (what, g) in [("hidden_gain", hidden_gain), ("output_gain", output_gain)] {
             if !g.is_finite() {
-                return Err(NnError::Value { what, msg: format!("{g} is not finite") });
+                return Err(NnError::Value {
+                    what,
+                    msg: format!("{g} is not finite"),
+                });
             }
         }
         let mut m = Mlp::zeros(sizes, activation)?;
@@ -139,9 +156,20 @@ mod tests {
 
     #[test]
     fn orthogonal_is_orthogonal_with_gain() {
-        let m = Mlp::orthogonal(&[4, 64, 64, 3], Activation::Tanh, SB3_HIDDEN_GAIN, SB3_ACTION_GAIN, 1).unwrap();
+        let m = Mlp::orthogonal(
+            &[4, 64, 64, 3],
+            Activation::Tanh,
+            SB3_HIDDEN_GAIN,
+            SB3_ACTION_GAIN,
+            1,
+        )
+        .unwrap();
         for (l, lr) in m.layers().iter().enumerate() {
-            let gain = if l == 2 { SB3_ACTION_GAIN } else { SB3_HIDDEN_GAIN };
+            let gain = if l == 2 {
+                SB3_ACTION_GAIN
+            } else {
+                SB3_HIDDEN_GAIN
+            };
             let w = m.weight(l);
             let (r, c) = (lr.fan_out, lr.fan_in);
             // The short side's Gram matrix is gain² I.
@@ -149,12 +177,19 @@ mod tests {
             for i in 0..short {
                 for j in 0..short {
                     let d: f64 = if r >= c {
-                        (0..r).map(|k| w[k * c + i] as f64 * w[k * c + j] as f64).sum()
+                        (0..r)
+                            .map(|k| w[k * c + i] as f64 * w[k * c + j] as f64)
+                            .sum()
                     } else {
-                        (0..c).map(|k| w[i * c + k] as f64 * w[j * c + k] as f64).sum()
+                        (0..c)
+                            .map(|k| w[i * c + k] as f64 * w[j * c + k] as f64)
+                            .sum()
                     };
                     let want = if i == j { gain * gain } else { 0.0 };
-                    assert!((d - want).abs() < 1e-5 * gain * gain.max(1.0) + 1e-6, "layer {l} ({i},{j}): {d}");
+                    assert!(
+                        (d - want).abs() < 1e-5 * gain * gain.max(1.0) + 1e-6,
+                        "layer {l} ({i},{j}): {d}"
+                    );
                 }
             }
             assert!(m.bias(l).iter().all(|&b| b == 0.0));

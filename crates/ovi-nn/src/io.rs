@@ -56,7 +56,13 @@ impl NetFile {
             Some(i) => Ok(self.nets.remove(i).1),
             None => Err(NnError::Value {
                 what: "network prefix",
-                msg: format!("no network `{prefix}` in file (has {:?})", self.nets.iter().map(|(p, _)| p.as_str()).collect::<Vec<_>>()),
+                msg: format!(
+                    "no network `{prefix}` in file (has {:?})",
+                    self.nets
+                        .iter()
+                        .map(|(p, _)| p.as_str())
+                        .collect::<Vec<_>>()
+                ),
             }),
         }
     }
@@ -72,8 +78,13 @@ fn tensor_name(prefix: &str, layer: usize, kind: &str) -> String {
 
 fn valid_prefix(p: &str) -> bool {
     p.is_empty()
-        || (p.split('.').all(|s| !s.is_empty() && s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_'))
-            && !p.split('.').next().is_some_and(|s| s.chars().all(|c| c.is_ascii_digit())))
+        || (p
+            .split('.')
+            .all(|s| !s.is_empty() && s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_'))
+            && !p
+                .split('.')
+                .next()
+                .is_some_and(|s| s.chars().all(|c| c.is_ascii_digit())))
 }
 
 fn f32_bytes(x: &[f32]) -> Vec<u8> {
@@ -83,49 +94,97 @@ fn f32_bytes(x: &[f32]) -> Vec<u8> {
 /// Serializes networks and metadata to safetensors bytes.
 pub fn to_bytes(nets: &[(&str, &Mlp)], metadata: &BTreeMap<String, String>) -> Result<Vec<u8>> {
     if metadata.contains_key(NETS_KEY) {
-        return Err(NnError::Value { what: "metadata", msg: format!("key `{NETS_KEY}` is reserved") });
+        return Err(NnError::Value {
+            what: "metadata",
+            msg: format!("key `{NETS_KEY}` is reserved"),
+        });
     }
     let mut seen = std::collections::BTreeSet::new();
     for (p, _) in nets {
         if !valid_prefix(p) {
-            return Err(NnError::Value { what: "network prefix", msg: format!("`{p}` (use dot-separated identifiers not starting with a digit)") });
+            return Err(NnError::Value {
+                what: "network prefix",
+                msg: format!("`{p}` (use dot-separated identifiers not starting with a digit)"),
+            });
         }
         if !seen.insert(*p) {
-            return Err(NnError::Value { what: "network prefix", msg: format!("`{p}` used twice") });
+            return Err(NnError::Value {
+                what: "network prefix",
+                msg: format!("`{p}` used twice"),
+            });
         }
     }
     let arch = NetsJson {
         format: FORMAT.into(),
         nets: nets
             .iter()
-            .map(|(p, m)| NetJson { prefix: p.to_string(), sizes: m.sizes().to_vec(), activation: m.activation().name().into() })
+            .map(|(p, m)| NetJson {
+                prefix: p.to_string(),
+                sizes: m.sizes().to_vec(),
+                activation: m.activation().name().into(),
+            })
             .collect(),
     };
-    let mut meta: HashMap<String, String> = metadata.iter().map(|(k, v)| (k.clone(), v.clone())).collect();
-    meta.insert(NETS_KEY.into(), serde_json::to_string(&arch).expect("plain struct serializes"));
+    let mut meta: HashMap<String, String> = metadata
+        .iter()
+        .map(|(k, v)| (k.clone(), v.clone()))
+        .collect();
+    meta.insert(
+        NETS_KEY.into(),
+        serde_json::to_string(&arch).expect("plain struct serializes"),
+    );
     let mut bufs: Vec<(String, Vec<usize>, Vec<u8>)> = Vec::new();
     for (p, m) in nets {
         for (l, lr) in m.layers().iter().enumerate() {
-            bufs.push((tensor_name(p, l, "weight"), vec![lr.fan_out, lr.fan_in], f32_bytes(m.weight(l))));
-            bufs.push((tensor_name(p, l, "bias"), vec![lr.fan_out], f32_bytes(m.bias(l))));
+            bufs.push((
+                tensor_name(p, l, "weight"),
+                vec![lr.fan_out, lr.fan_in],
+                f32_bytes(m.weight(l)),
+            ));
+            bufs.push((
+                tensor_name(p, l, "bias"),
+                vec![lr.fan_out],
+                f32_bytes(m.bias(l)),
+            ));
         }
     }
     let views = bufs
         .iter()
         .map(|(name, shape, data)| {
-            TensorView::new(Dtype::F32, shape.clone(), data).map(|v| (name.clone(), v)).map_err(|e| NnError::Value { what: "tensor", msg: format!("{name}: {e}") })
+            TensorView::new(Dtype::F32, shape.clone(), data)
+                .map(|v| (name.clone(), v))
+                .map_err(|e| NnError::Value {
+                    what: "tensor",
+                    msg: format!("{name}: {e}"),
+                })
         })
         .collect::<Result<Vec<_>>>()?;
-    safetensors::serialize(views, Some(meta)).map_err(|e| NnError::Value { what: "safetensors", msg: e.to_string() })
+    safetensors::serialize(views, Some(meta)).map_err(|e| NnError::Value {
+        what: "safetensors",
+        msg: e.to_string(),
+    })
 }
 
 /// Writes a weight file atomically: a temporary file in the same directory, fsync, rename.
-pub fn save(path: impl AsRef<Path>, nets: &[(&str, &Mlp)], metadata: &BTreeMap<String, String>) -> Result<()> {
+pub fn save(
+    path: impl AsRef<Path>,
+    nets: &[(&str, &Mlp)],
+    metadata: &BTreeMap<String, String>,
+) -> Result<()> {
     let path = path.as_ref();
     let bytes = to_bytes(nets, metadata)?;
-    let io = |source| NnError::Io { path: path.to_path_buf(), source };
-    let name = path.file_name().ok_or_else(|| io(std::io::Error::other("path has no file name")))?;
-    let tmp = path.with_file_name(format!(".{}.tmp-{}", name.to_string_lossy(), std::process::id()));
+    let io = |source| NnError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let name = path
+        .file_name()
+        .ok_or_else(|| io(std::io::Error::other("path has no file name")))?;
+    let tmp = path.with_file_name(format!(
+        ".{}.tmp-{}",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
     let result = (|| {
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(&bytes)?;
@@ -140,14 +199,21 @@ pub fn save(path: impl AsRef<Path>, nets: &[(&str, &Mlp)], metadata: &BTreeMap<S
 }
 
 /// [`save`] for a single network with the plain names `0.weight, 0.bias, ...`.
-pub fn save_mlp(path: impl AsRef<Path>, mlp: &Mlp, metadata: &BTreeMap<String, String>) -> Result<()> {
+pub fn save_mlp(
+    path: impl AsRef<Path>,
+    mlp: &Mlp,
+    metadata: &BTreeMap<String, String>,
+) -> Result<()> {
     save(path, &[("", mlp)], metadata)
 }
 
 /// Reads a weight file written by [`save`].
 pub fn load(path: impl AsRef<Path>) -> Result<NetFile> {
     let path = path.as_ref();
-    let bytes = std::fs::read(path).map_err(|source| NnError::Io { path: path.to_path_buf(), source })?;
+    let bytes = std::fs::read(path).map_err(|source| NnError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
     from_bytes(&bytes, path)
 }
 
@@ -158,7 +224,10 @@ pub fn load_mlp(path: impl AsRef<Path>) -> Result<(Mlp, BTreeMap<String, String>
     if f.nets.len() != 1 || !f.nets[0].0.is_empty() {
         return Err(NnError::Format {
             path: path.to_path_buf(),
-            msg: format!("expected one unnamed network, found {:?}", f.nets.iter().map(|(p, _)| p.as_str()).collect::<Vec<_>>()),
+            msg: format!(
+                "expected one unnamed network, found {:?}",
+                f.nets.iter().map(|(p, _)| p.as_str()).collect::<Vec<_>>()
+            ),
         });
     }
     let m = f.take("")?;
@@ -167,25 +236,51 @@ pub fn load_mlp(path: impl AsRef<Path>) -> Result<(Mlp, BTreeMap<String, String>
 
 /// Parses safetensors bytes; `origin` names the source in errors.
 pub fn from_bytes(bytes: &[u8], origin: &Path) -> Result<NetFile> {
-    let fmt = |msg: String| NnError::Format { path: origin.to_path_buf(), msg };
-    let (_, header) = SafeTensors::read_metadata(bytes).map_err(|e| fmt(format!("not a safetensors file: {e}")))?;
-    let st = SafeTensors::deserialize(bytes).map_err(|e| fmt(format!("not a safetensors file: {e}")))?;
-    let mut metadata: BTreeMap<String, String> = header.metadata().as_ref().map(|m| m.iter().map(|(k, v)| (k.clone(), v.clone())).collect()).unwrap_or_default();
-    let arch_json = metadata.remove(NETS_KEY).ok_or_else(|| fmt(format!("no `{NETS_KEY}` entry in __metadata__ (not written by ovi-nn)")))?;
-    let arch: NetsJson = serde_json::from_str(&arch_json).map_err(|e| fmt(format!("`{NETS_KEY}` metadata: {e}")))?;
+    let fmt = |msg: String| NnError::Format {
+        path: origin.to_path_buf(),
+        msg,
+    };
+    let (_, header) = SafeTensors::read_metadata(bytes)
+        .map_err(|e| fmt(format!("not a safetensors file: {e}")))?;
+    let st =
+        SafeTensors::deserialize(bytes).map_err(|e| fmt(format!("not a safetensors file: {e}")))?;
+    let mut metadata: BTreeMap<String, String> = header
+        .metadata()
+        .as_ref()
+        .map(|m| m.iter().map(|(k, v)| (k.clone(), v.clone())).collect())
+        .unwrap_or_default();
+    let arch_json = metadata.remove(NETS_KEY).ok_or_else(|| {
+        fmt(format!(
+            "no `{NETS_KEY}` entry in __metadata__ (not written by ovi-nn)"
+        ))
+    })?;
+    let arch: NetsJson =
+        serde_json::from_str(&arch_json).map_err(|e| fmt(format!("`{NETS_KEY}` metadata: {e}")))?;
     if arch.format != FORMAT {
-        return Err(fmt(format!("`{NETS_KEY}` metadata: format `{}` is not `{FORMAT}`", arch.format)));
+        return Err(fmt(format!(
+            "`{NETS_KEY}` metadata: format `{}` is not `{FORMAT}`",
+            arch.format
+        )));
     }
     let mut expected = std::collections::BTreeSet::new();
     let mut nets = Vec::new();
     for net in &arch.nets {
-        let act = Activation::from_name(&net.activation).map_err(|e| fmt(format!("network `{}`: {e}", net.prefix)))?;
-        let mut m = Mlp::zeros(&net.sizes, act).map_err(|e| fmt(format!("network `{}`: {e}", net.prefix)))?;
+        let act = Activation::from_name(&net.activation)
+            .map_err(|e| fmt(format!("network `{}`: {e}", net.prefix)))?;
+        let mut m = Mlp::zeros(&net.sizes, act)
+            .map_err(|e| fmt(format!("network `{}`: {e}", net.prefix)))?;
         for l in 0..m.num_layers() {
             let lr = m.layers()[l].clone();
-            for (kind, shape) in [("weight", vec![lr.fan_out, lr.fan_in]), ("bias", vec![lr.fan_out])] {
+            for (kind, shape) in [
+                ("weight", vec![lr.fan_out, lr.fan_in]),
+                ("bias", vec![lr.fan_out]),
+            ] {
                 let name = tensor_name(&net.prefix, l, kind);
-                let terr = |msg: String| NnError::Tensor { path: origin.to_path_buf(), name: name.clone(), msg };
+                let terr = |msg: String| NnError::Tensor {
+                    path: origin.to_path_buf(),
+                    name: name.clone(),
+                    msg,
+                };
                 let t = st.tensor(&name).map_err(|_| terr("missing".into()))?;
                 if t.dtype() != Dtype::F32 {
                     return Err(terr(format!("dtype {:?}, expected F32", t.dtype())));
@@ -193,7 +288,11 @@ pub fn from_bytes(bytes: &[u8], origin: &Path) -> Result<NetFile> {
                 if t.shape() != shape.as_slice() {
                     return Err(terr(format!("shape {:?}, expected {:?}", t.shape(), shape)));
                 }
-                let dst = if kind == "weight" { m.weight_mut(l) } else { m.bias_mut(l) };
+                let dst = if kind == "weight" {
+                    m.weight_mut(l)
+                } else {
+                    m.bias_mut(l)
+                };
                 for (d, c) in dst.iter_mut().zip(t.data().chunks_exact(4)) {
                     *d = f32::from_le_bytes([c[0], c[1], c[2], c[3]]);
                 }
@@ -205,8 +304,11 @@ pub fn from_bytes(bytes: &[u8], origin: &Path) -> Result<NetFile> {
     let mut names = st.names();
     names.sort();
     if let Some(extra) = names.into_iter().find(|n| !expected.contains(*n)) {
-        return Err(NnError::Tensor { path: origin.to_path_buf(), name: extra.to_string(), msg: "not part of any network in the metadata".into() });
+        return Err(NnError::Tensor {
+            path: origin.to_path_buf(),
+            name: extra.to_string(),
+            msg: "not part of any network in the metadata".into(),
+        });
     }
     Ok(NetFile { nets, metadata })
 }
-

@@ -10,7 +10,10 @@ use crate::simd::{exp_f32, ln_f32, multiversion};
 
 fn check_shape(what: &'static str, out: &[f32], n: usize, a: usize, grad: &[f32]) -> Result<()> {
     if a == 0 {
-        return Err(NnError::Value { what, msg: "zero output columns".into() });
+        return Err(NnError::Value {
+            what,
+            msg: "zero output columns".into(),
+        });
     }
     check_len(what, out.len(), n * a)?;
     check_len("grad", grad.len(), n * a)
@@ -20,7 +23,12 @@ fn check_index(what: &'static str, row: usize, index: usize, len: usize) -> Resu
     if index < len {
         Ok(())
     } else {
-        Err(NnError::Index { what, row, index, len })
+        Err(NnError::Index {
+            what,
+            row,
+            index,
+            len,
+        })
     }
 }
 
@@ -65,8 +73,11 @@ pub fn log_softmax_row(logits: &[f32], out: &mut [f32]) -> Result<()> {
 /// Row-wise softmax of a row-major `[n × a]` matrix.
 pub fn softmax(logits: &[f32], a: usize, out: &mut [f32]) -> Result<()> {
     check_len("softmax out", out.len(), logits.len())?;
-    if a == 0 || logits.len() % a != 0 {
-        return Err(NnError::Value { what: "softmax columns", msg: format!("{a} does not divide {}", logits.len()) });
+    if a == 0 || !logits.len().is_multiple_of(a) {
+        return Err(NnError::Value {
+            what: "softmax columns",
+            msg: format!("{a} does not divide {}", logits.len()),
+        });
     }
     for (z, o) in logits.chunks_exact(a).zip(out.chunks_exact_mut(a)) {
         softmax_into(z, o);
@@ -77,8 +88,11 @@ pub fn softmax(logits: &[f32], a: usize, out: &mut [f32]) -> Result<()> {
 /// Row-wise log-softmax of a row-major `[n × a]` matrix.
 pub fn log_softmax(logits: &[f32], a: usize, out: &mut [f32]) -> Result<()> {
     check_len("log_softmax out", out.len(), logits.len())?;
-    if a == 0 || logits.len() % a != 0 {
-        return Err(NnError::Value { what: "log_softmax columns", msg: format!("{a} does not divide {}", logits.len()) });
+    if a == 0 || !logits.len().is_multiple_of(a) {
+        return Err(NnError::Value {
+            what: "log_softmax columns",
+            msg: format!("{a} does not divide {}", logits.len()),
+        });
     }
     for (z, o) in logits.chunks_exact(a).zip(out.chunks_exact_mut(a)) {
         log_softmax_row(z, o)?;
@@ -116,7 +130,10 @@ pub fn sample_from_logits(logits: &[f32], u: f64) -> usize {
         }
     }
     // u·total landed at the very end through rounding: the last action with mass.
-    logits.iter().rposition(|&z| z > f32::NEG_INFINITY).unwrap_or(logits.len() - 1)
+    logits
+        .iter()
+        .rposition(|&z| z > f32::NEG_INFINITY)
+        .unwrap_or(logits.len() - 1)
 }
 
 /// Rows per block in [`cross_entropy`]: the block's exp and ln run as whole-slice
@@ -124,7 +141,13 @@ pub fn sample_from_logits(logits: &[f32], u: f64) -> usize {
 const BLOCK: usize = 64;
 
 /// `F.cross_entropy(logits, targets)`: mean over rows of −log softmax(z)[target].
-pub fn cross_entropy(logits: &[f32], n: usize, a: usize, targets: &[usize], grad: &mut [f32]) -> Result<f32> {
+pub fn cross_entropy(
+    logits: &[f32],
+    n: usize,
+    a: usize,
+    targets: &[usize],
+    grad: &mut [f32],
+) -> Result<f32> {
     check_shape("cross_entropy logits", logits, n, a, grad)?;
     check_len("cross_entropy targets", targets.len(), n)?;
     for (i, &t) in targets.iter().enumerate() {
@@ -158,7 +181,11 @@ fn ce_blocks(logits: &[f32], n: usize, a: usize, targets: &[usize], grad: &mut [
         let rows = (n - r0).min(BLOCK);
         let z = &logits[r0 * a..(r0 + rows) * a];
         let g = &mut grad[r0 * a..(r0 + rows) * a];
-        for ((zr, gr), m) in z.chunks_exact(a).zip(g.chunks_exact_mut(a)).zip(mx.iter_mut()) {
+        for ((zr, gr), m) in z
+            .chunks_exact(a)
+            .zip(g.chunks_exact_mut(a))
+            .zip(mx.iter_mut())
+        {
             *m = zr.iter().copied().fold(f32::NEG_INFINITY, f32::max);
             for (gk, &zk) in gr.iter_mut().zip(zr) {
                 *gk = zk - *m;
@@ -187,12 +214,22 @@ fn ce_blocks(logits: &[f32], n: usize, a: usize, targets: &[usize], grad: &mut [
 
 /// `F.cross_entropy(logits, probs)` with a target distribution per row (soft labels):
 /// mean over rows of −Σ_k p_k log softmax(z)_k. Gradient (Σp)·softmax − p, over n.
-pub fn cross_entropy_soft(logits: &[f32], n: usize, a: usize, target_probs: &[f32], grad: &mut [f32]) -> Result<f32> {
+pub fn cross_entropy_soft(
+    logits: &[f32],
+    n: usize,
+    a: usize,
+    target_probs: &[f32],
+    grad: &mut [f32],
+) -> Result<f32> {
     check_shape("cross_entropy_soft logits", logits, n, a, grad)?;
     check_len("cross_entropy_soft target_probs", target_probs.len(), n * a)?;
     let inv_n = 1.0 / n as f32;
     let mut total = 0.0f64;
-    for ((z, g), p) in logits.chunks_exact(a).zip(grad.chunks_exact_mut(a)).zip(target_probs.chunks_exact(a)) {
+    for ((z, g), p) in logits
+        .chunks_exact(a)
+        .zip(grad.chunks_exact_mut(a))
+        .zip(target_probs.chunks_exact(a))
+    {
         let (max, lse) = softmax_into(z, g);
         let mut psum = 0.0f32;
         for (&pk, &zk) in p.iter().zip(z) {
@@ -209,13 +246,26 @@ pub fn cross_entropy_soft(logits: &[f32], n: usize, a: usize, target_probs: &[f3
 /// The OVI/SPOIL linear objective, as a loss to minimize:
 /// `loss = −mean_i (Q(s_i, a_E,i) − Σ_a π(a|s_i) Q(s_i, a))`, with `pi` a FIXED row-major
 /// `[n × a]` probability matrix (no gradient flows into it). dL/dQ = (π − onehot(a_E)) / n.
-pub fn ovi_linear_loss(q: &[f32], n: usize, a: usize, expert_actions: &[usize], pi: &[f32], grad: &mut [f32]) -> Result<f32> {
+pub fn ovi_linear_loss(
+    q: &[f32],
+    n: usize,
+    a: usize,
+    expert_actions: &[usize],
+    pi: &[f32],
+    grad: &mut [f32],
+) -> Result<f32> {
     check_shape("ovi_linear_loss q", q, n, a, grad)?;
     check_len("ovi_linear_loss expert_actions", expert_actions.len(), n)?;
     check_len("ovi_linear_loss pi", pi.len(), n * a)?;
     let inv_n = 1.0 / n as f32;
     let mut total = 0.0f64;
-    for (i, (((qr, g), p), &ae)) in q.chunks_exact(a).zip(grad.chunks_exact_mut(a)).zip(pi.chunks_exact(a)).zip(expert_actions).enumerate() {
+    for (i, (((qr, g), p), &ae)) in q
+        .chunks_exact(a)
+        .zip(grad.chunks_exact_mut(a))
+        .zip(pi.chunks_exact(a))
+        .zip(expert_actions)
+        .enumerate()
+    {
         check_index("ovi_linear_loss expert_actions", i, ae, a)?;
         let mut expect = 0.0f32;
         for ((gk, &pk), &qk) in g.iter_mut().zip(p).zip(qr) {
@@ -228,6 +278,7 @@ pub fn ovi_linear_loss(q: &[f32], n: usize, a: usize, expert_actions: &[usize], 
     Ok((total / n.max(1) as f64) as f32)
 }
 
+#[allow(clippy::too_many_arguments)]
 fn selected_td(
     what: &'static str,
     q: &[f32],
@@ -243,7 +294,12 @@ fn selected_td(
     check_len("td targets", targets.len(), n)?;
     let inv_n = 1.0 / n as f32;
     let mut total = 0.0f64;
-    for (i, ((qr, g), (&act, &t))) in q.chunks_exact(a).zip(grad.chunks_exact_mut(a)).zip(actions.iter().zip(targets)).enumerate() {
+    for (i, ((qr, g), (&act, &t))) in q
+        .chunks_exact(a)
+        .zip(grad.chunks_exact_mut(a))
+        .zip(actions.iter().zip(targets))
+        .enumerate()
+    {
         check_index("td actions", i, act, a)?;
         g.fill(0.0);
         let (l, dl) = f(qr[act] - t);
@@ -254,13 +310,29 @@ fn selected_td(
 }
 
 /// `F.mse_loss(q.gather(1, actions), targets)`: TD regression on the chosen actions.
-pub fn mse_selected(q: &[f32], n: usize, a: usize, actions: &[usize], targets: &[f32], grad: &mut [f32]) -> Result<f32> {
-    selected_td("mse_selected q", q, n, a, actions, targets, grad, |d| (d * d, 2.0 * d))
+pub fn mse_selected(
+    q: &[f32],
+    n: usize,
+    a: usize,
+    actions: &[usize],
+    targets: &[f32],
+    grad: &mut [f32],
+) -> Result<f32> {
+    selected_td("mse_selected q", q, n, a, actions, targets, grad, |d| {
+        (d * d, 2.0 * d)
+    })
 }
 
 /// `F.smooth_l1_loss(q.gather(1, actions), targets)` (beta = 1; SB3's DQN loss):
 /// ½d² for |d| < 1, |d| − ½ otherwise.
-pub fn huber_selected(q: &[f32], n: usize, a: usize, actions: &[usize], targets: &[f32], grad: &mut [f32]) -> Result<f32> {
+pub fn huber_selected(
+    q: &[f32],
+    n: usize,
+    a: usize,
+    actions: &[usize],
+    targets: &[f32],
+    grad: &mut [f32],
+) -> Result<f32> {
     selected_td("huber_selected q", q, n, a, actions, targets, grad, |d| {
         if d.abs() < 1.0 {
             (0.5 * d * d, d)
@@ -324,12 +396,19 @@ pub fn ppo_clipped(
     check_len("ppo old_log_probs", old_log_probs.len(), n)?;
     check_len("ppo advantages", advantages.len(), n)?;
     if !(clip_range >= 0.0 && clip_range.is_finite()) {
-        return Err(NnError::Value { what: "clip_range", msg: format!("{clip_range} (must be finite and ≥ 0)") });
+        return Err(NnError::Value {
+            what: "clip_range",
+            msg: format!("{clip_range} (must be finite and ≥ 0)"),
+        });
     }
     let inv_n = 1.0 / n as f32;
     let (lo, hi) = (1.0 - clip_range, 1.0 + clip_range);
     let (mut pl, mut ent, mut kl, mut clipped) = (0.0f64, 0.0f64, 0.0f64, 0usize);
-    for (i, (z, g)) in logits.chunks_exact(a).zip(grad.chunks_exact_mut(a)).enumerate() {
+    for (i, (z, g)) in logits
+        .chunks_exact(a)
+        .zip(grad.chunks_exact_mut(a))
+        .enumerate()
+    {
         let act = actions[i];
         check_index("ppo actions", i, act, a)?;
         let (max, lse) = softmax_into(z, g); // g now holds p
@@ -415,10 +494,24 @@ mod tests {
     fn errors_name_the_argument() {
         let mut g = [0.0; 4];
         let e = cross_entropy(&[0.0; 4], 2, 2, &[0, 2], &mut g).unwrap_err();
-        assert_eq!(e.to_string(), "cross_entropy targets[1] = 2 is out of range 0..2");
+        assert_eq!(
+            e.to_string(),
+            "cross_entropy targets[1] = 2 is out of range 0..2"
+        );
         let e = cross_entropy(&[0.0; 4], 2, 2, &[0], &mut g).unwrap_err();
         assert!(e.to_string().contains("cross_entropy targets"), "{e}");
-        assert!(ppo_clipped(&[0.0; 4], 2, 2, &[0, 1], &[0.0; 2], &[0.0; 2], -0.1, 0.0, &mut g).is_err());
+        assert!(ppo_clipped(
+            &[0.0; 4],
+            2,
+            2,
+            &[0, 1],
+            &[0.0; 2],
+            &[0.0; 2],
+            -0.1,
+            0.0,
+            &mut g
+        )
+        .is_err());
     }
 
     #[test]

@@ -51,44 +51,108 @@ fn extent(rows: usize, cols: usize, rs: usize, cs: usize) -> usize {
     }
 }
 
-/// `C[m×n] = A[m×k]·B[k×n]` (or `C += A·B` when `accumulate`), C row-major with row stride
-/// `ldc`. Panics (internal invariant, not user input) if a view exceeds its slice.
+/// What C starts from before `A·B` is added.
+#[derive(Clone, Copy)]
+pub(crate) enum Init<'a> {
+    /// C = A·B
+    Zero,
+    /// C += A·B
+    Add,
+    /// C[i, :] = bias[i] + (A·B)[i, :] (a layer's forward pass, bias fused into the tile).
+    Bias(&'a [f32]),
+}
+
+impl Init<'_> {
+    #[inline(always)]
+    fn start(self, i: usize, current: f32) -> f32 {
+        match self {
+            Init::Zero => 0.0,
+            Init::Add => current,
+            Init::Bias(b) => b[i],
+        }
+    }
+}
+
+/// `C[m×n] = init + A[m×k]·B[k×n]`, C row-major with row stride `ldc`. Panics (internal
+/// invariant, not user input) if a view exceeds its slice.
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn matmul(m: usize, k: usize, n: usize, a: Op<'_>, b: Op<'_>, c: &mut [f32], ldc: usize, accumulate: bool) {
+pub(crate) fn matmul(
+    m: usize,
+    k: usize,
+    n: usize,
+    a: Op<'_>,
+    b: Op<'_>,
+    c: &mut [f32],
+    ldc: usize,
+    init: Init<'_>,
+) {
     if m == 0 || n == 0 {
         return;
     }
+    if let Init::Bias(bias) = init {
+        assert!(bias.len() >= m, "matmul: bias shorter than m");
+    }
     if k == 0 {
-        if !accumulate {
-            for i in 0..m {
-                c[i * ldc..i * ldc + n].fill(0.0);
+        for i in 0..m {
+            for v in &mut c[i * ldc..i * ldc + n] {
+                *v = init.start(i, *v);
             }
         }
         return;
     }
-    assert!(a.data.len() >= extent(m, k, a.rs, a.cs), "matmul: A view out of bounds");
-    assert!(b.data.len() >= extent(k, n, b.rs, b.cs), "matmul: B view out of bounds");
-    assert!(c.len() >= extent(m, n, ldc, 1), "matmul: C view out of bounds");
+    assert!(
+        a.data.len() >= extent(m, k, a.rs, a.cs),
+        "matmul: A view out of bounds"
+    );
+    assert!(
+        b.data.len() >= extent(k, n, b.rs, b.cs),
+        "matmul: B view out of bounds"
+    );
+    assert!(
+        c.len() >= extent(m, n, ldc, 1),
+        "matmul: C view out of bounds"
+    );
     if m >= 32 && n >= 32 && k >= 32 {
         // SAFETY: the asserts above bound every index faer computes from these dimensions
         // and strides; C does not alias A or B (distinct borrows).
         unsafe {
-            let am = faer::MatRef::<f32>::from_raw_parts(a.data.as_ptr(), m, k, a.rs as isize, a.cs as isize);
-            let bm = faer::MatRef::<f32>::from_raw_parts(b.data.as_ptr(), k, n, b.rs as isize, b.cs as isize);
+            let am = faer::MatRef::<f32>::from_raw_parts(
+                a.data.as_ptr(),
+                m,
+                k,
+                a.rs as isize,
+                a.cs as isize,
+            );
+            let bm = faer::MatRef::<f32>::from_raw_parts(
+                b.data.as_ptr(),
+                k,
+                n,
+                b.rs as isize,
+                b.cs as isize,
+            );
+            let acc = match init {
+                Init::Zero => faer::Accum::Replace,
+                Init::Add => faer::Accum::Add,
+                Init::Bias(bias) => {
+                    for (i, &bi) in bias[..m].iter().enumerate() {
+                        c[i * ldc..i * ldc + n].fill(bi);
+                    }
+                    faer::Accum::Add
+                }
+            };
             let cm = faer::MatMut::<f32>::from_raw_parts_mut(c.as_mut_ptr(), m, n, ldc as isize, 1);
-            let acc = if accumulate { faer::Accum::Add } else { faer::Accum::Replace };
             faer::linalg::matmul::matmul(cm, acc, am, bm, 1.0f32, faer::Par::Seq);
         }
     } else if b.cs == 1 {
         // Long rows of B and C (the batch): forward and input-gradient products.
-        wide(m, k, n, a, b.data, b.rs, c, ldc, accumulate);
+        wide(m, k, n, a, b.data, b.rs, c, ldc, init);
     } else if a.cs == 1 && b.rs == 1 {
         // A·Bᵀ with long rows in both (the batch reduction of weight gradients).
-        dots(m, k, n, a.data, a.rs, b.data, b.cs, c, ldc, accumulate);
+        dots(m, k, n, a.data, a.rs, b.data, b.cs, c, ldc, init);
     } else {
         for i in 0..m {
             for j in 0..n {
-                let mut s = if accumulate { c[i * ldc + j] } else { 0.0 };
+                let mut s = init.start(i, c[i * ldc + j]);
                 for p in 0..k {
                     s += a.data[i * a.rs + p * a.cs] * b.data[p * b.rs + j * b.cs];
                 }
@@ -98,20 +162,20 @@ pub(crate) fn matmul(m: usize, k: usize, n: usize, a: Op<'_>, b: Op<'_>, c: &mut
     }
 }
 
-const NR: usize = 16;
+const NR: usize = 32;
 
 multiversion! {
 /// `C[m×n] (+)= A[m×k]·B[k×n]` with B, C row-major and n long: register tiles of
 /// 4 rows × 16 columns, A's entries broadcast.
-fn wide(m: usize, k: usize, n: usize, a: Op<'_>, b: &[f32], ldb: usize, c: &mut [f32], ldc: usize, accumulate: bool) {
+fn wide(m: usize, k: usize, n: usize, a: Op<'_>, b: &[f32], ldb: usize, c: &mut [f32], ldc: usize, init: Init<'_>) {
     let mut i = 0;
     while i < m {
         let rows = (m - i).min(4);
         match rows {
-            4 => wide_rows::<4>(i, k, n, a, b, ldb, c, ldc, accumulate),
-            3 => wide_rows::<3>(i, k, n, a, b, ldb, c, ldc, accumulate),
-            2 => wide_rows::<2>(i, k, n, a, b, ldb, c, ldc, accumulate),
-            _ => wide_rows::<1>(i, k, n, a, b, ldb, c, ldc, accumulate),
+            4 => wide_rows::<4>(i, k, n, a, b, ldb, c, ldc, init),
+            3 => wide_rows::<3>(i, k, n, a, b, ldb, c, ldc, init),
+            2 => wide_rows::<2>(i, k, n, a, b, ldb, c, ldc, init),
+            _ => wide_rows::<1>(i, k, n, a, b, ldb, c, ldc, init),
         }
         i += rows;
     }
@@ -120,22 +184,41 @@ fn wide(m: usize, k: usize, n: usize, a: Op<'_>, b: &[f32], ldb: usize, c: &mut 
 }
 
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn wide_rows<const MR: usize>(i0: usize, k: usize, n: usize, a: Op<'_>, b: &[f32], ldb: usize, c: &mut [f32], ldc: usize, accumulate: bool) {
+#[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
+fn wide_rows<const MR: usize>(
+    i0: usize,
+    k: usize,
+    n: usize,
+    a: Op<'_>,
+    b: &[f32],
+    ldb: usize,
+    c: &mut [f32],
+    ldc: usize,
+    init: Init<'_>,
+) {
     let mut j = 0;
     while j + NR <= n {
         let mut acc = [[0.0f32; NR]; MR];
-        if accumulate {
-            for r in 0..MR {
-                acc[r].copy_from_slice(&c[(i0 + r) * ldc + j..(i0 + r) * ldc + j + NR]);
+        for r in 0..MR {
+            match init {
+                Init::Zero => {}
+                Init::Add => {
+                    acc[r].copy_from_slice(&c[(i0 + r) * ldc + j..(i0 + r) * ldc + j + NR])
+                }
+                Init::Bias(bias) => acc[r] = [bias[i0 + r]; NR],
             }
         }
         for p in 0..k {
-            let brow: &[f32; NR] = b[p * ldb + j..p * ldb + j + NR].try_into().expect("NR slice");
+            let brow: &[f32; NR] = b[p * ldb + j..p * ldb + j + NR]
+                .try_into()
+                .expect("NR slice");
+            let mut av = [0.0f32; MR];
             for r in 0..MR {
-                let av = a.data[(i0 + r) * a.rs + p * a.cs];
+                av[r] = a.data[(i0 + r) * a.rs + p * a.cs];
+            }
+            for r in 0..MR {
                 for l in 0..NR {
-                    acc[r][l] += av * brow[l];
+                    acc[r][l] += av[r] * brow[l];
                 }
             }
         }
@@ -147,7 +230,7 @@ fn wide_rows<const MR: usize>(i0: usize, k: usize, n: usize, a: Op<'_>, b: &[f32
     // Column tail: same accumulation order per element as the tiles.
     for r in 0..MR {
         for jj in j..n {
-            let mut s = if accumulate { c[(i0 + r) * ldc + jj] } else { 0.0 };
+            let mut s = init.start(i0 + r, c[(i0 + r) * ldc + jj]);
             for p in 0..k {
                 s += a.data[(i0 + r) * a.rs + p * a.cs] * b[p * ldb + jj];
             }
@@ -156,66 +239,78 @@ fn wide_rows<const MR: usize>(i0: usize, k: usize, n: usize, a: Op<'_>, b: &[f32
     }
 }
 
-const LANES: usize = 8;
+/// Lanes of the dot-product accumulators: one AVX-512 register, two AVX2, four SSE2.
+/// Fixed in code (not by the CPU), so the summation order never changes.
+const LANES: usize = 16;
+
+#[inline(always)]
+fn lane_sum(acc: &[f32; LANES]) -> f32 {
+    let mut h = [0.0f32; 8];
+    for l in 0..8 {
+        h[l] = acc[l] + acc[l + 8];
+    }
+    ((h[0] + h[4]) + (h[1] + h[5])) + ((h[2] + h[6]) + (h[3] + h[7]))
+}
 
 multiversion! {
 /// `C[m×n] (+)= A[m×K]·Bᵀ` where row i of A and row j of B (`[n×K]`) are long contiguous
-/// vectors: 2×2 blocks of dot products, 8 lanes each, lanes summed in a fixed order.
-fn dots(m: usize, kk: usize, n: usize, a: &[f32], lda: usize, b: &[f32], ldb: usize, c: &mut [f32], ldc: usize, accumulate: bool) {
+/// vectors (the batch): 2×2 blocks of dot products with 16-lane accumulators, lanes and
+/// tails summed in a fixed order.
+fn dots(m: usize, kk: usize, n: usize, a: &[f32], lda: usize, b: &[f32], ldb: usize, c: &mut [f32], ldc: usize, init: Init<'_>) {
     let body = kk / LANES * LANES;
-    let finish = |acc: &[f32; LANES], ar: &[f32], br: &[f32]| -> f32 {
-        let mut s = ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]));
-        for p in body..kk {
-            s += ar[p] * br[p];
-        }
-        s
+    let tail = |x: &[f32], y: &[f32]| -> f32 { x[body..kk].iter().zip(&y[body..kk]).map(|(p, q)| p * q).fold(0.0, |s, v| s + v) };
+    let mut store = |i: usize, j: usize, v: f32| {
+        let idx = i * ldc + j;
+        c[idx] = init.start(i, c[idx]) + v;
     };
     let mut i = 0;
     while i < m {
-        let ri = (m - i).min(2);
+        let two_i = i + 1 < m;
         let mut j = 0;
         while j < n {
-            let rj = (n - j).min(2);
-            if ri == 2 && rj == 2 {
-                let (a0, a1) = (&a[i * lda..i * lda + kk], &a[(i + 1) * lda..(i + 1) * lda + kk]);
-                let (b0, b1) = (&b[j * ldb..j * ldb + kk], &b[(j + 1) * ldb..(j + 1) * ldb + kk]);
-                let mut acc = [[0.0f32; LANES]; 4];
-                for p in (0..body).step_by(LANES) {
-                    let x0: &[f32; LANES] = a0[p..p + LANES].try_into().expect("lanes");
-                    let x1: &[f32; LANES] = a1[p..p + LANES].try_into().expect("lanes");
-                    let y0: &[f32; LANES] = b0[p..p + LANES].try_into().expect("lanes");
-                    let y1: &[f32; LANES] = b1[p..p + LANES].try_into().expect("lanes");
+            let two_j = j + 1 < n;
+            let a0 = &a[i * lda..i * lda + kk];
+            let b0 = &b[j * ldb..j * ldb + kk];
+            if two_i && two_j {
+                let a1 = &a[(i + 1) * lda..(i + 1) * lda + kk];
+                let b1 = &b[(j + 1) * ldb..(j + 1) * ldb + kk];
+                let (mut s00, mut s01, mut s10, mut s11) = ([0.0f32; LANES], [0.0f32; LANES], [0.0f32; LANES], [0.0f32; LANES]);
+                for (((x0, x1), y0), y1) in a0[..body]
+                    .chunks_exact(LANES)
+                    .zip(a1[..body].chunks_exact(LANES))
+                    .zip(b0[..body].chunks_exact(LANES))
+                    .zip(b1[..body].chunks_exact(LANES))
+                {
                     for l in 0..LANES {
-                        acc[0][l] += x0[l] * y0[l];
-                        acc[1][l] += x0[l] * y1[l];
-                        acc[2][l] += x1[l] * y0[l];
-                        acc[3][l] += x1[l] * y1[l];
+                        s00[l] += x0[l] * y0[l];
+                        s01[l] += x0[l] * y1[l];
+                        s10[l] += x1[l] * y0[l];
+                        s11[l] += x1[l] * y1[l];
                     }
                 }
-                let vals = [finish(&acc[0], a0, b0), finish(&acc[1], a0, b1), finish(&acc[2], a1, b0), finish(&acc[3], a1, b1)];
-                for (q, v) in vals.into_iter().enumerate() {
-                    let idx = (i + q / 2) * ldc + j + q % 2;
-                    c[idx] = if accumulate { c[idx] + v } else { v };
-                }
+                store(i, j, lane_sum(&s00) + tail(a0, b0));
+                store(i, j + 1, lane_sum(&s01) + tail(a0, b1));
+                store(i + 1, j, lane_sum(&s10) + tail(a1, b0));
+                store(i + 1, j + 1, lane_sum(&s11) + tail(a1, b1));
+                j += 2;
             } else {
-                for ii in i..i + ri {
-                    for jj in j..j + rj {
-                        let (ar, br) = (&a[ii * lda..ii * lda + kk], &b[jj * ldb..jj * ldb + kk]);
-                        let mut acc = [0.0f32; LANES];
-                        for p in (0..body).step_by(LANES) {
-                            for l in 0..LANES {
-                                acc[l] += ar[p + l] * br[p + l];
-                            }
+                // Edge row or column: one dot at a time, same lane structure.
+                let (ri, rj) = (if two_i { 2 } else { 1 }, if two_j { 2 } else { 1 });
+                for (ii, jj) in (i..i + ri).flat_map(|ii| (j..j + rj).map(move |jj| (ii, jj))) {
+                    let x = &a[ii * lda..ii * lda + kk];
+                    let y = &b[jj * ldb..jj * ldb + kk];
+                    let mut s = [0.0f32; LANES];
+                    for (xc, yc) in x[..body].chunks_exact(LANES).zip(y[..body].chunks_exact(LANES)) {
+                        for l in 0..LANES {
+                            s[l] += xc[l] * yc[l];
                         }
-                        let v = finish(&acc, ar, br);
-                        let idx = ii * ldc + jj;
-                        c[idx] = if accumulate { c[idx] + v } else { v };
                     }
+                    store(ii, jj, lane_sum(&s) + tail(x, y));
                 }
+                j += if two_j { 2 } else { 1 };
             }
-            j += rj;
         }
-        i += ri;
+        i += if two_i { 2 } else { 1 };
     }
 }
 }
@@ -229,7 +324,8 @@ mod tests {
         for i in 0..m {
             for j in 0..n {
                 for p in 0..k {
-                    c[i * n + j] += a.data[i * a.rs + p * a.cs] as f64 * b.data[p * b.rs + j * b.cs] as f64;
+                    c[i * n + j] +=
+                        a.data[i * a.rs + p * a.cs] as f64 * b.data[p * b.rs + j * b.cs] as f64;
                 }
             }
         }
@@ -240,7 +336,8 @@ mod tests {
     fn every_path_matches_naive() {
         // (m, k, n, A (rs, cs), B (rs, cs)): covers faer, the wide and dot kernels (with
         // tiles and tails) and the generic fallback.
-        let cases: &[(usize, usize, usize, (usize, usize), (usize, usize))] = &[
+        type Case = (usize, usize, usize, (usize, usize), (usize, usize));
+        let cases: &[Case] = &[
             (3, 5, 37, (1, 3), (37, 1)),     // wide, A transposed view, column tail
             (9, 4, 50, (4, 1), (50, 1)),     // wide, row tiles 4+4+1
             (2, 100, 3, (100, 1), (1, 100)), // dots 2×2 + tail column, lane tail
@@ -251,23 +348,52 @@ mod tests {
         ];
         for &(m, k, n, (ars, acs), (brs, bcs)) in cases {
             let a: Vec<f32> = (0..m * k).map(|i| ((i * 37 % 11) as f32) - 5.0).collect();
-            let b: Vec<f32> = (0..k * n).map(|i| ((i * 17 % 7) as f32) * 0.5 - 1.0).collect();
-            let av = Op { data: &a, rs: ars, cs: acs };
-            let bv = Op { data: &b, rs: brs, cs: bcs };
+            let b: Vec<f32> = (0..k * n)
+                .map(|i| ((i * 17 % 7) as f32) * 0.5 - 1.0)
+                .collect();
+            let av = Op {
+                data: &a,
+                rs: ars,
+                cs: acs,
+            };
+            let bv = Op {
+                data: &b,
+                rs: brs,
+                cs: bcs,
+            };
             let want = naive(m, k, n, av, bv);
             let ldc = n + 3;
             let mut c = vec![1.0f32; m * ldc];
-            matmul(m, k, n, av, bv, &mut c, ldc, true);
+            matmul(m, k, n, av, bv, &mut c, ldc, Init::Add);
             for i in 0..m {
                 for j in 0..n {
-                    assert!((c[i * ldc + j] as f64 - (want[i * n + j] + 1.0)).abs() < 1e-3, "accumulate {m}x{k}x{n} at ({i},{j})");
+                    assert!(
+                        (c[i * ldc + j] as f64 - (want[i * n + j] + 1.0)).abs() < 1e-3,
+                        "accumulate {m}x{k}x{n} at ({i},{j})"
+                    );
                 }
-                assert!(c[i * ldc + n..(i + 1) * ldc].iter().all(|&v| v == 1.0), "padding touched");
+                assert!(
+                    c[i * ldc + n..(i + 1) * ldc].iter().all(|&v| v == 1.0),
+                    "padding touched"
+                );
             }
-            matmul(m, k, n, av, bv, &mut c, ldc, false);
+            matmul(m, k, n, av, bv, &mut c, ldc, Init::Zero);
             for i in 0..m {
                 for j in 0..n {
-                    assert!((c[i * ldc + j] as f64 - want[i * n + j]).abs() < 1e-3, "replace {m}x{k}x{n} at ({i},{j})");
+                    assert!(
+                        (c[i * ldc + j] as f64 - want[i * n + j]).abs() < 1e-3,
+                        "replace {m}x{k}x{n} at ({i},{j})"
+                    );
+                }
+            }
+            let bias: Vec<f32> = (0..m).map(|i| i as f32 * 0.25 - 2.0).collect();
+            matmul(m, k, n, av, bv, &mut c, ldc, Init::Bias(&bias));
+            for i in 0..m {
+                for j in 0..n {
+                    assert!(
+                        (c[i * ldc + j] as f64 - want[i * n + j] - bias[i] as f64).abs() < 1e-3,
+                        "bias {m}x{k}x{n} at ({i},{j})"
+                    );
                 }
             }
         }

@@ -1,7 +1,7 @@
 //! The multi-layer perceptron, its parameter layout, and batched forward/backward.
 
 use crate::error::{check_len, NnError, Result};
-use crate::matmul::{matmul, Op};
+use crate::matmul::{matmul, Init, Op};
 use crate::simd::multiversion;
 use std::ops::Range;
 
@@ -26,7 +26,10 @@ impl Activation {
         match s.to_ascii_lowercase().as_str() {
             "tanh" => Ok(Activation::Tanh),
             "relu" => Ok(Activation::Relu),
-            _ => Err(NnError::Value { what: "activation", msg: format!("`{s}` is not tanh or relu") }),
+            _ => Err(NnError::Value {
+                what: "activation",
+                msg: format!("`{s}` is not tanh or relu"),
+            }),
         }
     }
 }
@@ -57,10 +60,16 @@ impl Mlp {
     /// [`Mlp::orthogonal`] for real initializations).
     pub fn zeros(sizes: &[usize], activation: Activation) -> Result<Self> {
         if sizes.len() < 2 {
-            return Err(NnError::Architecture { sizes: sizes.to_vec(), msg: "need at least input and output sizes".into() });
+            return Err(NnError::Architecture {
+                sizes: sizes.to_vec(),
+                msg: "need at least input and output sizes".into(),
+            });
         }
         if sizes.contains(&0) {
-            return Err(NnError::Architecture { sizes: sizes.to_vec(), msg: "every width must be ≥ 1".into() });
+            return Err(NnError::Architecture {
+                sizes: sizes.to_vec(),
+                msg: "every width must be ≥ 1".into(),
+            });
         }
         let mut layers = Vec::with_capacity(sizes.len() - 1);
         let mut off = 0;
@@ -69,9 +78,19 @@ impl Mlp {
             let weight = off..off + fan_in * fan_out;
             let bias = weight.end..weight.end + fan_out;
             off = bias.end;
-            layers.push(LayerRange { fan_in, fan_out, weight, bias });
+            layers.push(LayerRange {
+                fan_in,
+                fan_out,
+                weight,
+                bias,
+            });
         }
-        Ok(Mlp { sizes: sizes.to_vec(), activation, layers, params: vec![0.0; off] })
+        Ok(Mlp {
+            sizes: sizes.to_vec(),
+            activation,
+            layers,
+            params: vec![0.0; off],
+        })
     }
 
     /// Layer widths, input first.
@@ -124,7 +143,10 @@ impl Mlp {
     /// Does not allocate.
     pub fn copy_params_from(&mut self, other: &Mlp) -> Result<()> {
         if other.sizes != self.sizes {
-            return Err(NnError::Architecture { sizes: other.sizes.clone(), msg: format!("cannot copy into {:?}", self.sizes) });
+            return Err(NnError::Architecture {
+                sizes: other.sizes.clone(),
+                msg: format!("cannot copy into {:?}", self.sizes),
+            });
         }
         self.params.copy_from_slice(&other.params);
         Ok(())
@@ -167,12 +189,17 @@ impl Mlp {
             let input = &head[l][..lr.fan_in * n];
             let out = &mut tail[0][..lr.fan_out * n];
             let bias = &self.params[lr.bias.clone()];
-            for (row, &b) in out.chunks_exact_mut(n).zip(bias) {
-                row.fill(b);
-            }
-            let w = Op { data: &self.params[lr.weight.clone()], rs: lr.fan_in, cs: 1 };
-            let a = Op { data: input, rs: n, cs: 1 };
-            matmul(lr.fan_out, lr.fan_in, n, w, a, out, n, true);
+            let w = Op {
+                data: &self.params[lr.weight.clone()],
+                rs: lr.fan_in,
+                cs: 1,
+            };
+            let a = Op {
+                data: input,
+                rs: n,
+                cs: 1,
+            };
+            matmul(lr.fan_out, lr.fan_in, n, w, a, out, n, Init::Bias(bias));
             if l < last {
                 apply_activation(self.activation, out);
             }
@@ -222,21 +249,44 @@ impl Mlp {
                 lr.fan_out,
                 n,
                 lr.fan_in,
-                Op { data: delta, rs: n, cs: 1 },
-                Op { data: input, rs: 1, cs: n },
+                Op {
+                    data: delta,
+                    rs: n,
+                    cs: 1,
+                },
+                Op {
+                    data: input,
+                    rs: 1,
+                    cs: n,
+                },
                 gw,
                 lr.fan_in,
-                true,
+                Init::Add,
             );
             let gb = &mut grads[lr.bias.clone()];
-            for (g, row) in gb.iter_mut().zip(delta.chunks_exact(n)) {
-                *g += sum8(row);
-            }
+            row_sums_add(delta, n, gb);
             if l > 0 {
                 // δ_prev[in×n] = Wᵀ[in×out] · δ[out×n]
-                let w = Op { data: &self.params[lr.weight.clone()], rs: 1, cs: lr.fan_in };
+                let w = Op {
+                    data: &self.params[lr.weight.clone()],
+                    rs: 1,
+                    cs: lr.fan_in,
+                };
                 let prev = &mut ws.db[..lr.fan_in * n];
-                matmul(lr.fan_in, lr.fan_out, n, w, Op { data: delta, rs: n, cs: 1 }, prev, n, false);
+                matmul(
+                    lr.fan_in,
+                    lr.fan_out,
+                    n,
+                    w,
+                    Op {
+                        data: delta,
+                        rs: n,
+                        cs: 1,
+                    },
+                    prev,
+                    n,
+                    Init::Zero,
+                );
                 std::mem::swap(&mut ws.da, &mut ws.db);
             }
         }
@@ -249,23 +299,26 @@ pub fn zero(buf: &mut [f32]) {
     buf.fill(0.0);
 }
 
-/// Sum with eight independent lanes so the compiler vectorizes it (a fixed order, so
-/// results are deterministic).
-#[inline]
-pub(crate) fn sum8(x: &[f32]) -> f32 {
-    let mut acc = [0.0f32; 8];
-    let chunks = x.chunks_exact(8);
-    let tail = chunks.remainder();
-    for c in chunks {
-        for l in 0..8 {
-            acc[l] += c[l];
+multiversion! {
+    /// `out[j] += Σ_i x[j·n + i]` (bias gradients), with eight independent lanes so it
+    /// vectorizes, in a fixed order so results are deterministic.
+    fn row_sums_add(x: &[f32], n: usize, out: &mut [f32]) {
+        for (o, row) in out.iter_mut().zip(x.chunks_exact(n)) {
+            let mut acc = [0.0f32; 8];
+            let chunks = row.chunks_exact(8);
+            let tail = chunks.remainder();
+            for c in chunks {
+                for l in 0..8 {
+                    acc[l] += c[l];
+                }
+            }
+            let mut s = ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]));
+            for &t in tail {
+                s += t;
+            }
+            *o += s;
         }
     }
-    let mut s = ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]));
-    for &t in tail {
-        s += t;
-    }
-    s
 }
 
 multiversion! {
@@ -292,6 +345,8 @@ multiversion! {
 /// (`f32::tanh` is a scalar libm call, ~10× slower here and the largest cost of a
 /// width-2 step). Max error 4.1e-7 absolute, tested against f64 in `tanh_accuracy`.
 /// Coefficients: the [13/6] minimax rational of Eigen's `generic_fast_tanh_float`.
+// Compares instead of f32::clamp: clamp's NaN handling blocks vectorization here.
+#[allow(clippy::manual_clamp)]
 #[inline(always)]
 pub fn tanh_f32(x: f32) -> f32 {
     const A1: f32 = 4.893_524_6e-3;
@@ -307,12 +362,24 @@ pub fn tanh_f32(x: f32) -> f32 {
     const B6: f32 = 1.198_258_4e-6;
     // Plain compares and selects (no f32::clamp / abs calls) so LLVM vectorizes the loop;
     // NaN falls through every compare and stays NaN.
-    let xc = if x > 9.0 { 9.0 } else if x < -9.0 { -9.0 } else { x };
+    let xc = if x > 9.0 {
+        9.0
+    } else if x < -9.0 {
+        -9.0
+    } else {
+        x
+    };
     let x2 = xc * xc;
     let p = ((((((A13 * x2 + A11) * x2 + A9) * x2 + A7) * x2 + A5) * x2 + A3) * x2 + A1) * xc;
     let q = ((B6 * x2 + B4) * x2 + B2) * x2 + B0;
     let r = p / q;
-    let r = if r > 1.0 { 1.0 } else if r < -1.0 { -1.0 } else { r };
+    let r = if r > 1.0 {
+        1.0
+    } else if r < -1.0 {
+        -1.0
+    } else {
+        r
+    };
     // Tiny inputs: tanh(x) = x to f32 precision (keeps the relative error small).
     if x < 4e-4 && x > -4e-4 {
         x
@@ -373,13 +440,17 @@ impl Workspace {
         }
         self.da.resize(maxw * rows, 0.0);
         self.db.resize(maxw * rows, 0.0);
-        self.out.resize(self.sizes.last().copied().unwrap_or(1) * rows, 0.0);
+        self.out
+            .resize(self.sizes.last().copied().unwrap_or(1) * rows, 0.0);
         self.cap = rows;
     }
 
     fn check_arch(&self, mlp: &Mlp) -> Result<()> {
         if self.sizes != mlp.sizes {
-            return Err(NnError::Workspace(format!("built for sizes {:?}, used with {:?}", self.sizes, mlp.sizes)));
+            return Err(NnError::Workspace(format!(
+                "built for sizes {:?}, used with {:?}",
+                self.sizes, mlp.sizes
+            )));
         }
         Ok(())
     }
@@ -424,9 +495,15 @@ mod tests {
         let m = Mlp::zeros(&[3, 4, 2], Activation::Relu).unwrap();
         assert_eq!(m.num_params(), 3 * 4 + 4 + 4 * 2 + 2);
         let mut ws = m.workspace(2);
-        assert!(matches!(m.forward(&[0.0; 5], 2, &mut ws), Err(NnError::Length { .. })));
+        assert!(matches!(
+            m.forward(&[0.0; 5], 2, &mut ws),
+            Err(NnError::Length { .. })
+        ));
         let mut g = vec![0.0; m.num_params()];
-        assert!(matches!(m.backward(&mut ws, &[0.0; 4], &mut g), Err(NnError::Workspace(_))));
+        assert!(matches!(
+            m.backward(&mut ws, &[0.0; 4], &mut g),
+            Err(NnError::Workspace(_))
+        ));
         let other = Mlp::zeros(&[3, 5, 2], Activation::Relu).unwrap();
         assert!(other.forward(&[0.0; 3], 1, &mut ws).is_err());
     }

@@ -19,18 +19,33 @@ pub struct AdamConfig {
 
 impl Default for AdamConfig {
     fn default() -> Self {
-        AdamConfig { lr: 1e-3, beta1: 0.9, beta2: 0.999, eps: 1e-8, weight_decay: 0.0, decoupled_weight_decay: false }
+        AdamConfig {
+            lr: 1e-3,
+            beta1: 0.9,
+            beta2: 0.999,
+            eps: 1e-8,
+            weight_decay: 0.0,
+            decoupled_weight_decay: false,
+        }
     }
 }
 
 impl AdamConfig {
     /// `torch.optim.Adam(lr=lr)`.
     pub fn adam(lr: f64) -> Self {
-        AdamConfig { lr, ..Default::default() }
+        AdamConfig {
+            lr,
+            ..Default::default()
+        }
     }
     /// `torch.optim.AdamW(lr=lr, weight_decay=wd)` (PyTorch's AdamW default wd is 0.01).
     pub fn adamw(lr: f64, weight_decay: f64) -> Self {
-        AdamConfig { lr, weight_decay, decoupled_weight_decay: true, ..Default::default() }
+        AdamConfig {
+            lr,
+            weight_decay,
+            decoupled_weight_decay: true,
+            ..Default::default()
+        }
     }
 
     fn validate(&self) -> Result<()> {
@@ -48,7 +63,10 @@ impl AdamConfig {
             return bad("eps", format!("{} (must be finite and ≥ 0)", self.eps));
         }
         if !(self.weight_decay >= 0.0 && self.weight_decay.is_finite()) {
-            return bad("weight_decay", format!("{} (must be finite and ≥ 0)", self.weight_decay));
+            return bad(
+                "weight_decay",
+                format!("{} (must be finite and ≥ 0)", self.weight_decay),
+            );
         }
         Ok(())
     }
@@ -68,7 +86,12 @@ pub struct Adam {
 impl Adam {
     pub fn new(num_params: usize, cfg: AdamConfig) -> Result<Self> {
         cfg.validate()?;
-        Ok(Adam { cfg, m: vec![0.0; num_params], v: vec![0.0; num_params], step: 0 })
+        Ok(Adam {
+            cfg,
+            m: vec![0.0; num_params],
+            v: vec![0.0; num_params],
+            step: 0,
+        })
     }
     pub fn config(&self) -> &AdamConfig {
         &self.cfg
@@ -122,7 +145,12 @@ impl Adam {
         let decay = (1.0 - c.lr * c.weight_decay) as f32;
         let l2 = c.weight_decay != 0.0 && !c.decoupled_weight_decay;
         let decoupled = c.weight_decay != 0.0 && c.decoupled_weight_decay;
-        for (((p, &g0), m), v) in params.iter_mut().zip(grads).zip(self.m.iter_mut()).zip(self.v.iter_mut()) {
+        for (((p, &g0), m), v) in params
+            .iter_mut()
+            .zip(grads)
+            .zip(self.m.iter_mut())
+            .zip(self.v.iter_mut())
+        {
             let g = if l2 { g0 + wd * *p } else { g0 };
             if decoupled {
                 *p *= decay;
@@ -146,7 +174,11 @@ pub fn clip_grad_norm(grads: &mut [f32], max_norm: f32) -> f32 {
 /// [`clip_grad_norm`] with one total norm over several buffers (e.g. the policy and value
 /// networks that SB3's PPO clips together).
 pub fn clip_grad_norm_multi(grads: &mut [&mut [f32]], max_norm: f32) -> f32 {
-    let sq: f64 = grads.iter().flat_map(|g| g.iter()).map(|&x| x as f64 * x as f64).sum();
+    let sq: f64 = grads
+        .iter()
+        .flat_map(|g| g.iter())
+        .map(|&x| x as f64 * x as f64)
+        .sum();
     let norm = sq.sqrt() as f32;
     let coef = max_norm / (norm + 1e-6);
     if coef < 1.0 {
@@ -177,9 +209,23 @@ mod tests {
 
     #[test]
     fn rejects_bad_config() {
-        assert!(Adam::new(1, AdamConfig { beta1: 1.0, ..Default::default() }).is_err());
+        assert!(Adam::new(
+            1,
+            AdamConfig {
+                beta1: 1.0,
+                ..Default::default()
+            }
+        )
+        .is_err());
         assert!(Adam::new(1, AdamConfig::adam(-1.0)).is_err());
-        assert!(Adam::new(1, AdamConfig { eps: f64::NAN, ..Default::default() }).is_err());
+        assert!(Adam::new(
+            1,
+            AdamConfig {
+                eps: f64::NAN,
+                ..Default::default()
+            }
+        )
+        .is_err());
         let mut opt = Adam::new(2, AdamConfig::default()).unwrap();
         assert!(opt.step(&mut [0.0; 3], &[0.0; 3]).is_err());
     }

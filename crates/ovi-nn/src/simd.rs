@@ -41,19 +41,29 @@ pub(crate) use multiversion;
 /// e^x for x ≤ 0 or moderate x, in f32, branch-free (Cephes `expf`): x = n·ln2 + r,
 /// a degree-5 polynomial for e^r, 2^n from the exponent bits. Relative error < 2e-7 on
 /// [−87, 88]; inputs below −87.3 give ~1e-38 rather than 0 (harmless in a softmax).
+#[allow(clippy::manual_clamp, clippy::excessive_precision)]
 #[inline(always)]
 pub(crate) fn exp_f32(x: f32) -> f32 {
     const LOG2E: f32 = std::f32::consts::LOG2_E;
     const C1: f32 = 0.693_359_4;
     const C2: f32 = -2.121_944_4e-4;
     const MAGIC: f32 = 12_582_912.0; // 1.5·2^23: adding it rounds to an integer
-    let x = if x > 88.0 { 88.0 } else if x < -87.3 { -87.3 } else { x };
+    let x = if x > 88.0 {
+        88.0
+    } else if x < -87.3 {
+        -87.3
+    } else {
+        x
+    };
     let t = x * LOG2E + MAGIC;
     let n_bits = t.to_bits().wrapping_sub(MAGIC.to_bits()); // n as i32 bits
     let fx = t - MAGIC;
     let r = x - fx * C1 - fx * C2;
     let z = r * r;
-    let p = ((((1.987_569_2e-4 * r + 1.398_2e-3) * r + 8.333_452e-3) * r + 4.166_579_6e-2) * r + 1.666_666_5e-1) * r + 5.000_000_1e-1;
+    let p = ((((1.987_569_2e-4 * r + 1.398_2e-3) * r + 8.333_452e-3) * r + 4.166_579_6e-2) * r
+        + 1.666_666_5e-1)
+        * r
+        + 5.000_000_1e-1;
     let y = p * z + r + 1.0;
     let scale = f32::from_bits(n_bits.wrapping_add(127) << 23);
     y * scale
@@ -61,6 +71,7 @@ pub(crate) fn exp_f32(x: f32) -> f32 {
 
 /// ln x for finite x > 0, branch-free (Cephes `logf`). Relative error < 2e-7 on normal
 /// inputs; the softmax only calls it with sums in [1, classes].
+#[allow(clippy::excessive_precision)]
 #[inline(always)]
 pub(crate) fn ln_f32(x: f32) -> f32 {
     const SQRTHF: f32 = std::f32::consts::FRAC_1_SQRT_2;
@@ -71,7 +82,20 @@ pub(crate) fn ln_f32(x: f32) -> f32 {
     e -= small as i32;
     let v = if small { m + m - 1.0 } else { m - 1.0 };
     let z = v * v;
-    let mut y = ((((((((7.037_683_6e-2 * v - 1.151_461e-1) * v + 1.167_699_9e-1) * v - 1.242_014_1e-1) * v + 1.424_932_3e-1) * v - 1.666_805_8e-1) * v + 2.000_071_4e-1) * v - 2.499_999_4e-1) * v + 3.333_333_1e-1) * v * z;
+    let mut y = ((((((((7.037_683_6e-2 * v - 1.151_461e-1) * v + 1.167_699_9e-1) * v
+        - 1.242_014_1e-1)
+        * v
+        + 1.424_932_3e-1)
+        * v
+        - 1.666_805_8e-1)
+        * v
+        + 2.000_071_4e-1)
+        * v
+        - 2.499_999_4e-1)
+        * v
+        + 3.333_333_1e-1)
+        * v
+        * z;
     let ef = e as f32;
     y += -2.121_944_4e-4 * ef;
     y += -0.5 * z;

@@ -33,7 +33,14 @@ impl Trainer {
         let ws = mlp.workspace(max_rows);
         let grads = vec![0.0; mlp.num_params()];
         let d_out = vec![0.0; max_rows.max(1) * mlp.output_dim()];
-        Ok(Trainer { mlp, opt, max_grad_norm: None, ws, grads, d_out })
+        Ok(Trainer {
+            mlp,
+            opt,
+            max_grad_norm: None,
+            ws,
+            grads,
+            d_out,
+        })
     }
 
     /// Sets gradient clipping (builder style).
@@ -55,7 +62,12 @@ impl Trainer {
     /// One optimization step on the batch `x` (`[n × input_dim]`). `loss(output, d_out)`
     /// receives the row-major output and must write dL/d(output) into `d_out` (every
     /// function in [`crate::loss`] does); its return value is passed back.
-    pub fn step<T>(&mut self, x: &[f32], n: usize, loss: impl FnOnce(&[f32], &mut [f32]) -> Result<T>) -> Result<StepOutcome<T>> {
+    pub fn step<T>(
+        &mut self,
+        x: &[f32],
+        n: usize,
+        loss: impl FnOnce(&[f32], &mut [f32]) -> Result<T>,
+    ) -> Result<StepOutcome<T>> {
         let k = n * self.mlp.output_dim();
         if self.d_out.len() < k {
             self.d_out.resize(k, 0.0);
@@ -65,7 +77,9 @@ impl Trainer {
         let value = loss(out, d_out)?;
         zero(&mut self.grads);
         self.mlp.backward(&mut self.ws, d_out, &mut self.grads)?;
-        let grad_norm = self.max_grad_norm.map(|c| clip_grad_norm(&mut self.grads, c));
+        let grad_norm = self
+            .max_grad_norm
+            .map(|c| clip_grad_norm(&mut self.grads, c));
         self.opt.step(self.mlp.params_mut(), &self.grads)?;
         Ok(StepOutcome { value, grad_norm })
     }

@@ -30,7 +30,9 @@ unsafe impl GlobalAlloc for Counting {
 static GLOBAL: Counting = Counting;
 
 fn batch(n: usize, d: usize) -> Vec<f32> {
-    (0..n * d).map(|i| ((i * 7919 % 1000) as f32) * 2e-3 - 1.0).collect()
+    (0..n * d)
+        .map(|i| ((i * 7919 % 1000) as f32) * 2e-3 - 1.0)
+        .collect()
 }
 
 #[test]
@@ -38,19 +40,34 @@ fn training_steps_do_not_allocate() {
     // Widths 2 and 8 take gemm's paths, 64 takes faer's; batch 1430 as in OVI, 64 as PPO.
     for &(w, n) in &[(2usize, 1430usize), (8, 1430), (64, 1430), (64, 64)] {
         let mlp = Mlp::torch_default(&[4, w, w, 2], Activation::Tanh, 1).unwrap();
-        let mut tr = Trainer::new(mlp, AdamConfig::adam(1e-3), n).unwrap().with_max_grad_norm(0.5);
+        let mut tr = Trainer::new(mlp, AdamConfig::adam(1e-3), n)
+            .unwrap()
+            .with_max_grad_norm(0.5);
         let x = batch(n, 4);
         let targets: Vec<usize> = (0..n).map(|i| i % 2).collect();
-        let pi: Vec<f32> = (0..n * 2).map(|i| if i % 2 == 0 { 0.3 } else { 0.7 }).collect();
+        let pi: Vec<f32> = (0..n * 2)
+            .map(|i| if i % 2 == 0 { 0.3 } else { 0.7 })
+            .collect();
         let old_lp = vec![-0.7f32; n];
         let adv: Vec<f32> = (0..n).map(|i| (i % 5) as f32 - 2.0).collect();
         let tq = vec![0.5f32; n];
-        let mut run = |tr: &mut Trainer| {
-            tr.step(&x, n, |o, g| loss::cross_entropy(o, n, 2, &targets, g)).unwrap();
-            tr.step(&x, n, |o, g| loss::ovi_linear_loss(o, n, 2, &targets, &pi, g)).unwrap();
-            tr.step(&x, n, |o, g| loss::ppo_clipped(o, n, 2, &targets, &old_lp, &adv, 0.2, 0.01, g)).unwrap();
-            tr.step(&x, n, |o, g| loss::huber_selected(o, n, 2, &targets, &tq, g)).unwrap();
-            tr.step(&x, n, |o, g| loss::cross_entropy_soft(o, n, 2, &pi, g)).unwrap();
+        let run = |tr: &mut Trainer| {
+            tr.step(&x, n, |o, g| loss::cross_entropy(o, n, 2, &targets, g))
+                .unwrap();
+            tr.step(&x, n, |o, g| {
+                loss::ovi_linear_loss(o, n, 2, &targets, &pi, g)
+            })
+            .unwrap();
+            tr.step(&x, n, |o, g| {
+                loss::ppo_clipped(o, n, 2, &targets, &old_lp, &adv, 0.2, 0.01, g)
+            })
+            .unwrap();
+            tr.step(&x, n, |o, g| {
+                loss::huber_selected(o, n, 2, &targets, &tq, g)
+            })
+            .unwrap();
+            tr.step(&x, n, |o, g| loss::cross_entropy_soft(o, n, 2, &pi, g))
+                .unwrap();
         };
         run(&mut tr);
         run(&mut tr);
@@ -59,13 +76,22 @@ fn training_steps_do_not_allocate() {
             run(&mut tr);
         }
         // Smaller batches than the workspace was sized for also reuse it.
-        tr.step(&x[..40], 10, |o, g| loss::cross_entropy(o, 10, 2, &targets[..10], g)).unwrap();
+        tr.step(&x[..40], 10, |o, g| {
+            loss::cross_entropy(o, 10, 2, &targets[..10], g)
+        })
+        .unwrap();
         let after = ALLOCS.load(Ordering::SeqCst);
-        assert_eq!(after - before, 0, "width {w}, batch {n}: {} allocations in 26 steps", after - before);
+        assert_eq!(
+            after - before,
+            0,
+            "width {w}, batch {n}: {} allocations in 26 steps",
+            after - before
+        );
         // The counter works: growing past the workspace does allocate.
         let big = batch(2 * n, 4);
         let t2: Vec<usize> = vec![0; 2 * n];
-        tr.step(&big, 2 * n, |o, g| loss::cross_entropy(o, 2 * n, 2, &t2, g)).unwrap();
+        tr.step(&big, 2 * n, |o, g| loss::cross_entropy(o, 2 * n, 2, &t2, g))
+            .unwrap();
         assert!(ALLOCS.load(Ordering::SeqCst) > after);
     }
 }

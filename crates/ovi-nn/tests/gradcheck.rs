@@ -16,7 +16,14 @@ fn check(what: &str, x0: &[f32], analytic: &[f32], h: f32, f: impl Fn(&[f32]) ->
 
 /// With `kinks`, coordinates whose one-sided differences disagree (a ReLU switched inside
 /// the step) are skipped; at most 5% may be.
-fn check_kinks(what: &str, x0: &[f32], analytic: &[f32], h: f32, kinks: bool, f: impl Fn(&[f32]) -> f32) {
+fn check_kinks(
+    what: &str,
+    x0: &[f32],
+    analytic: &[f32],
+    h: f32,
+    kinks: bool,
+    f: impl Fn(&[f32]) -> f32,
+) {
     let mut x = x0.to_vec();
     let mut max_abs = 0.0f32;
     let mut skipped = 0;
@@ -35,11 +42,21 @@ fn check_kinks(what: &str, x0: &[f32], analytic: &[f32], h: f32, kinks: bool, f:
             skipped += 1;
             continue;
         }
-        assert!((fd - a).abs() <= 2e-3 + 2e-2 * a.abs(), "{what}[{i}]: finite difference {fd} vs analytic {a}");
+        assert!(
+            (fd - a).abs() <= 2e-3 + 2e-2 * a.abs(),
+            "{what}[{i}]: finite difference {fd} vs analytic {a}"
+        );
         max_abs = max_abs.max(a.abs());
     }
-    assert!(max_abs > 1e-3, "{what}: gradient is trivially zero, check is vacuous");
-    assert!(skipped * 20 <= x.len(), "{what}: {skipped} of {} coordinates at kinks", x.len());
+    assert!(
+        max_abs > 1e-3,
+        "{what}: gradient is trivially zero, check is vacuous"
+    );
+    assert!(
+        skipped * 20 <= x.len(),
+        "{what}: {skipped} of {} coordinates at kinks",
+        x.len()
+    );
 }
 
 const N: usize = 6;
@@ -55,11 +72,15 @@ fn cross_entropy_hard_and_soft() {
     let t: Vec<usize> = (0..N).map(|i| (i * 3) % A).collect();
     let mut g = vec![0.0; N * A];
     loss::cross_entropy(&z, N, A, &t, &mut g).unwrap();
-    check("cross_entropy", &z, &g, 1e-2, |z| loss::cross_entropy(z, N, A, &t, &mut vec![0.0; N * A]).unwrap());
+    check("cross_entropy", &z, &g, 1e-2, |z| {
+        loss::cross_entropy(z, N, A, &t, &mut [0.0; N * A]).unwrap()
+    });
     // Soft targets, rows not summing to one (the gradient keeps the Σp factor).
     let p: Vec<f32> = (0..N * A).map(|i| pseudo(i + 99, 0.5) + 0.5).collect();
     loss::cross_entropy_soft(&z, N, A, &p, &mut g).unwrap();
-    check("cross_entropy_soft", &z, &g, 1e-2, |z| loss::cross_entropy_soft(z, N, A, &p, &mut vec![0.0; N * A]).unwrap());
+    check("cross_entropy_soft", &z, &g, 1e-2, |z| {
+        loss::cross_entropy_soft(z, N, A, &p, &mut [0.0; N * A]).unwrap()
+    });
 }
 
 #[test]
@@ -73,7 +94,9 @@ fn ovi_linear_objective() {
     }
     let mut g = vec![0.0; N * A];
     loss::ovi_linear_loss(&q, N, A, &ae, &pi, &mut g).unwrap();
-    check("ovi_linear_loss", &q, &g, 1e-2, |q| loss::ovi_linear_loss(q, N, A, &ae, &pi, &mut vec![0.0; N * A]).unwrap());
+    check("ovi_linear_loss", &q, &g, 1e-2, |q| {
+        loss::ovi_linear_loss(q, N, A, &ae, &pi, &mut [0.0; N * A]).unwrap()
+    });
 }
 
 #[test]
@@ -81,17 +104,25 @@ fn td_losses() {
     let q = logits();
     let act: Vec<usize> = (0..N).map(|i| (i * 7 + 2) % A).collect();
     // Huber differences away from ±1 (its kink in the second derivative) and 0.
-    let tgt: Vec<f32> = (0..N).map(|i| q[i * A + act[i]] + [0.4, -2.0, 1.6, -0.3, 3.0, -0.7][i]).collect();
+    let tgt: Vec<f32> = (0..N)
+        .map(|i| q[i * A + act[i]] + [0.4, -2.0, 1.6, -0.3, 3.0, -0.7][i])
+        .collect();
     let mut g = vec![0.0; N * A];
     loss::mse_selected(&q, N, A, &act, &tgt, &mut g).unwrap();
-    check("mse_selected", &q, &g, 1e-2, |q| loss::mse_selected(q, N, A, &act, &tgt, &mut vec![0.0; N * A]).unwrap());
+    check("mse_selected", &q, &g, 1e-2, |q| {
+        loss::mse_selected(q, N, A, &act, &tgt, &mut [0.0; N * A]).unwrap()
+    });
     loss::huber_selected(&q, N, A, &act, &tgt, &mut g).unwrap();
-    check("huber_selected", &q, &g, 1e-2, |q| loss::huber_selected(q, N, A, &act, &tgt, &mut vec![0.0; N * A]).unwrap());
+    check("huber_selected", &q, &g, 1e-2, |q| {
+        loss::huber_selected(q, N, A, &act, &tgt, &mut [0.0; N * A]).unwrap()
+    });
     let v: Vec<f32> = (0..N).map(|i| pseudo(i, 3.0)).collect();
     let r: Vec<f32> = (0..N).map(|i| pseudo(i + 50, 3.0)).collect();
     let mut gv = vec![0.0; N];
     loss::value_mse(&v, &r, &mut gv).unwrap();
-    check("value_mse", &v, &gv, 1e-2, |v| loss::value_mse(v, &r, &mut vec![0.0; N]).unwrap());
+    check("value_mse", &v, &gv, 1e-2, |v| {
+        loss::value_mse(v, &r, &mut [0.0; N]).unwrap()
+    });
 }
 
 #[test]
@@ -108,9 +139,17 @@ fn ppo_surrogate_and_entropy() {
         let mut g = vec![0.0; N * A];
         let r = loss::ppo_clipped(&z, N, A, &act, &old, &adv, 0.2, ent_coef, &mut g).unwrap();
         assert!(r.clip_fraction > 0.0 && r.clip_fraction < 1.0);
-        check(&format!("ppo_clipped ent_coef={ent_coef}"), &z, &g, 2e-3, |z| {
-            loss::ppo_clipped(z, N, A, &act, &old, &adv, 0.2, ent_coef, &mut vec![0.0; N * A]).unwrap().loss
-        });
+        check(
+            &format!("ppo_clipped ent_coef={ent_coef}"),
+            &z,
+            &g,
+            2e-3,
+            |z| {
+                loss::ppo_clipped(z, N, A, &act, &old, &adv, 0.2, ent_coef, &mut [0.0; N * A])
+                    .unwrap()
+                    .loss
+            },
+        );
     }
 }
 
@@ -120,7 +159,11 @@ fn mlp_backward_every_layer() {
         // Batch 40 with widths ≥ 32 exercises the faer path (tanh only: with ~2700 ReLU
         // units some always sit within a finite-difference step of their kink; ReLU's
         // large case is covered by the PyTorch golden test).
-        for (sizes, n) in [(vec![3usize, 5, 4, 2], 7usize), (vec![5, 33, 34, 3], 40), (vec![2, 3], 4)] {
+        for (sizes, n) in [
+            (vec![3usize, 5, 4, 2], 7usize),
+            (vec![5, 33, 34, 3], 40),
+            (vec![2, 3], 4),
+        ] {
             if act == Activation::Relu && n == 40 {
                 continue;
             }

@@ -14,10 +14,18 @@ fn fixture() -> Value {
 }
 
 fn f32s(v: &Value) -> Vec<f32> {
-    v.as_array().expect("array").iter().map(|x| x.as_f64().expect("number") as f32).collect()
+    v.as_array()
+        .expect("array")
+        .iter()
+        .map(|x| x.as_f64().expect("number") as f32)
+        .collect()
 }
 fn usizes(v: &Value) -> Vec<usize> {
-    v.as_array().expect("array").iter().map(|x| x.as_u64().expect("int") as usize).collect()
+    v.as_array()
+        .expect("array")
+        .iter()
+        .map(|x| x.as_u64().expect("int") as usize)
+        .collect()
 }
 
 fn close(what: &str, got: &[f32], want: &[f32]) {
@@ -29,7 +37,14 @@ fn close(what: &str, got: &[f32], want: &[f32]) {
             worst = (err, i);
         }
     }
-    assert!(worst.0 <= TOL, "{what}: worst error {:.3e} at {} (got {}, want {})", worst.0, worst.1, got[worst.1], want[worst.1]);
+    assert!(
+        worst.0 <= TOL,
+        "{what}: worst error {:.3e} at {} (got {}, want {})",
+        worst.0,
+        worst.1,
+        got[worst.1],
+        want[worst.1]
+    );
 }
 
 fn net(case: &Value) -> Mlp {
@@ -64,26 +79,62 @@ fn forward_losses_and_gradients_match_torch() {
         let clip = case["clip_range"].as_f64().unwrap() as f32;
         let ent = case["ent_coef"].as_f64().unwrap() as f32;
         let fns: Vec<(&str, LossFn<'_>)> = vec![
-            ("cross_entropy", Box::new(|o, g| loss::cross_entropy(o, n, a, &targets, g).unwrap())),
-            ("cross_entropy_soft", Box::new(|o, g| loss::cross_entropy_soft(o, n, a, &probs, g).unwrap())),
-            ("ovi_linear", Box::new(|o, g| loss::ovi_linear_loss(o, n, a, &targets, &pi, g).unwrap())),
-            ("mse_selected", Box::new(|o, g| loss::mse_selected(o, n, a, &targets, &td, g).unwrap())),
-            ("huber_selected", Box::new(|o, g| loss::huber_selected(o, n, a, &targets, &td, g).unwrap())),
-            ("ppo", Box::new(|o, g| loss::ppo_clipped(o, n, a, &targets, &old_lp, &adv, clip, ent, g).unwrap().loss)),
+            (
+                "cross_entropy",
+                Box::new(|o, g| loss::cross_entropy(o, n, a, &targets, g).unwrap()),
+            ),
+            (
+                "cross_entropy_soft",
+                Box::new(|o, g| loss::cross_entropy_soft(o, n, a, &probs, g).unwrap()),
+            ),
+            (
+                "ovi_linear",
+                Box::new(|o, g| loss::ovi_linear_loss(o, n, a, &targets, &pi, g).unwrap()),
+            ),
+            (
+                "mse_selected",
+                Box::new(|o, g| loss::mse_selected(o, n, a, &targets, &td, g).unwrap()),
+            ),
+            (
+                "huber_selected",
+                Box::new(|o, g| loss::huber_selected(o, n, a, &targets, &td, g).unwrap()),
+            ),
+            (
+                "ppo",
+                Box::new(|o, g| {
+                    loss::ppo_clipped(o, n, a, &targets, &old_lp, &adv, clip, ent, g)
+                        .unwrap()
+                        .loss
+                }),
+            ),
         ];
         let mut checked = 0;
         for (name, f) in &fns {
-            let Some(want) = case["losses"].get(*name) else { continue };
+            let Some(want) = case["losses"].get(*name) else {
+                continue;
+            };
             let mut d = vec![0.0; n * a];
             let l = f(&out, &mut d);
-            close(&format!("{label} {name} loss"), &[l], &[want["loss"].as_f64().unwrap() as f32]);
+            close(
+                &format!("{label} {name} loss"),
+                &[l],
+                &[want["loss"].as_f64().unwrap() as f32],
+            );
             close(&format!("{label} {name} d_out"), &d, &f32s(&want["d_out"]));
             let mut g = vec![0.0; m.num_params()];
             m.backward(&mut ws, &d, &mut g).unwrap();
-            close(&format!("{label} {name} param grads"), &g, &f32s(&want["grads"]));
+            close(
+                &format!("{label} {name} param grads"),
+                &g,
+                &f32s(&want["grads"]),
+            );
             checked += 1;
         }
-        assert_eq!(checked, case["losses"].as_object().unwrap().len(), "{label}: every fixture loss checked");
+        assert_eq!(
+            checked,
+            case["losses"].as_object().unwrap().len(),
+            "{label}: every fixture loss checked"
+        );
     }
 }
 
@@ -99,9 +150,21 @@ fn optimizer_steps_match_torch() {
             let a = m.output_dim();
             let (cfg, clip) = match name.as_str() {
                 "adam" => (AdamConfig::adam(1e-2), None),
-                "adam_l2" => (AdamConfig { weight_decay: 0.1, ..AdamConfig::adam(1e-2) }, None),
+                "adam_l2" => (
+                    AdamConfig {
+                        weight_decay: 0.1,
+                        ..AdamConfig::adam(1e-2)
+                    },
+                    None,
+                ),
                 "adamw" => (AdamConfig::adamw(1e-2, 0.1), None),
-                "adam_clip" => (AdamConfig { eps: 1e-5, ..AdamConfig::adam(1e-2) }, Some(0.05f32)),
+                "adam_clip" => (
+                    AdamConfig {
+                        eps: 1e-5,
+                        ..AdamConfig::adam(1e-2)
+                    },
+                    Some(0.05f32),
+                ),
                 other => panic!("unknown optimizer case {other}"),
             };
             let label = format!("{:?} {name}", m.sizes());
@@ -118,15 +181,27 @@ fn optimizer_steps_match_torch() {
                 if let Some(c) = clip {
                     norms.push(clip_grad_norm(&mut g, c));
                     if step == 1 {
-                        close(&format!("{label} clipped grads"), &g, &f32s(&want["clipped_grads_1"]));
+                        close(
+                            &format!("{label} clipped grads"),
+                            &g,
+                            &f32s(&want["clipped_grads_1"]),
+                        );
                     }
                 }
                 opt.step(m.params_mut(), &g).unwrap();
                 if step == 1 || step == 3 {
-                    close(&format!("{label} params after step {step}"), m.params(), &f32s(&want[format!("params_{step}")]));
+                    close(
+                        &format!("{label} params after step {step}"),
+                        m.params(),
+                        &f32s(&want[format!("params_{step}")]),
+                    );
                 }
             }
-            close(&format!("{label} grad norms"), &norms, &f32s(&want["grad_norms"]));
+            close(
+                &format!("{label} grad norms"),
+                &norms,
+                &f32s(&want["grad_norms"]),
+            );
         }
     }
 }

@@ -1,5 +1,6 @@
 //! A training step allocates nothing after warm-up: counted with a global allocator.
-//! (Own test binary, so no other test shares the counter.)
+//! Runs without libtest's harness (`harness = false`): the harness's own thread may
+//! allocate at any moment, so the process must be single-threaded for an exact count.
 
 use ovi_nn::{loss, Activation, AdamConfig, Mlp, Trainer};
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -8,17 +9,21 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 struct Counting;
 static ALLOCS: AtomicUsize = AtomicUsize::new(0);
 
+fn note() {
+    ALLOCS.fetch_add(1, Ordering::SeqCst);
+}
+
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        note();
         unsafe { System.alloc(l) }
     }
     unsafe fn alloc_zeroed(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        note();
         unsafe { System.alloc_zeroed(l) }
     }
     unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        note();
         unsafe { System.realloc(p, l, n) }
     }
     unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
@@ -35,7 +40,12 @@ fn batch(n: usize, d: usize) -> Vec<f32> {
         .collect()
 }
 
-#[test]
+fn main() {
+    training_steps_do_not_allocate();
+    // The closing line CI runners look for.
+    println!("test result: ok. 1 passed; 0 failed");
+}
+
 fn training_steps_do_not_allocate() {
     // Widths 2 and 8 take gemm's paths, 64 takes faer's; batch 1430 as in OVI, 64 as PPO.
     for &(w, n) in &[(2usize, 1430usize), (8, 1430), (64, 1430), (64, 64)] {

@@ -35,3 +35,46 @@ pub use loss::PpoLoss;
 pub use mlp::{tanh_f32, zero, Activation, LayerRange, Mlp, Workspace};
 pub use optim::{clip_grad_norm, clip_grad_norm_multi, Adam, AdamConfig};
 pub use trainer::{StepOutcome, Trainer};
+
+/// The engine's matrix product `C[m×n] (+)= A[m×k]·B[k×n]` with arbitrary strides for A and
+/// B and row-major C (`ldc`), exposed only for `tools/matmul-bench`. Panics if a view does
+/// not fit its slice.
+#[doc(hidden)]
+#[allow(clippy::too_many_arguments)]
+pub fn matmul_for_bench(
+    m: usize,
+    k: usize,
+    n: usize,
+    a: &[f32],
+    a_strides: (usize, usize),
+    b: &[f32],
+    b_strides: (usize, usize),
+    c: &mut [f32],
+    ldc: usize,
+    accumulate: bool,
+) {
+    let a = matmul::Op {
+        data: a,
+        rs: a_strides.0,
+        cs: a_strides.1,
+    };
+    let b = matmul::Op {
+        data: b,
+        rs: b_strides.0,
+        cs: b_strides.1,
+    };
+    matmul::matmul(
+        m,
+        k,
+        n,
+        a,
+        b,
+        c,
+        ldc,
+        if accumulate {
+            matmul::Init::Add
+        } else {
+            matmul::Init::Zero
+        },
+    );
+}

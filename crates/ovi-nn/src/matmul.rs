@@ -25,11 +25,30 @@
 //! fwd H[1430x64]·W2ᵀ[64x64]    3785.28       103.40       124.49       76.26
 //! ```
 //!
-//! So: feature-major layout; `gemm` for every product with a small dimension (its
-//! small-matrix kernels beat a plain hand-written axpy/dot loop by 1.5–4× at width 2 and
-//! matrixmultiply by up to 70× on the long-reduction weight gradients), and `faer` when all
-//! three dimensions are ≥ 32, where it is ~1.5× faster than gemm (the 64×64 layer).
-//! Hand-written loops never won, so there are none.
+//! So: feature-major layout, and `faer` (single-threaded) when all three dimensions are
+//! ≥ 16, where it is the fastest or close to it (≈128 GFLOP/s on the 64×64 layer).
+//! `gemm` won most small shapes, BUT gemm 0.19 allocates on every call of its general path
+//! (`gemm_basic_generic` builds a `vec![false; mc / MR]`), which breaks the engine's
+//! no-allocation rule (caught by `tests/alloc.rs`). The small shapes therefore use the two
+//! hand-written kernels below (a broadcast 4×32 register tile for `A·B` along the batch,
+//! 2×2 blocks of 16-lane dot products for weight gradients), multiversioned for
+//! AVX-512/AVX2/SSE2. Measured with the `ovi-nn` column of `tools/matmul-bench` (machine
+//! under load from parallel builds, so only the ratios mean much), e.g. µs per product:
+//!
+//! ```text
+//!                                  gemm    faer   ovi-nn
+//! fwd W1[2x4]·Xt[4x1430]           4.57    2.99    1.91
+//! fwd W2[2x2]·Ht[2x1430]           1.10    4.16    0.89
+//! dW1 dYt[2x1430]·Xtᵀ              2.49   32.56    3.36
+//! fwd W2[8x8]·Ht[8x1430]          12.66    8.06   13.60
+//! dW2 dYt[8x1430]·Htᵀ             11.31   20.59   18.74
+//! fwd W3[2x64]·Ht[64x1430]        20.27   20.24   28.89
+//! dW1 dYt[64x1430]·Xtᵀ            42.22  100.39   57.49
+//! ```
+//!
+//! i.e. the own kernels are at par with gemm at width 2 and 1.0–1.6× slower at widths
+//! 8–64, allocation-free; the 16-wide shapes were ~2× slower than faer, hence the
+//! threshold of 16.
 
 use crate::simd::multiversion;
 
@@ -112,7 +131,7 @@ pub(crate) fn matmul(
         c.len() >= extent(m, n, ldc, 1),
         "matmul: C view out of bounds"
     );
-    if m >= 32 && n >= 32 && k >= 32 {
+    if m >= 16 && n >= 16 && k >= 16 {
         // SAFETY: the asserts above bound every index faer computes from these dimensions
         // and strides; C does not alias A or B (distinct borrows).
         unsafe {

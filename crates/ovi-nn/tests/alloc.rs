@@ -47,8 +47,16 @@ fn main() {
 }
 
 fn training_steps_do_not_allocate() {
-    // Widths 2 and 8 take gemm's paths, 64 takes faer's; batch 1430 as in OVI, 64 as PPO.
-    for &(w, n) in &[(2usize, 1430usize), (8, 1430), (64, 1430), (64, 64)] {
+    // Widths 2 and 8 take the own kernels, 16 and 64 faer; batch 1430 as in OVI, 64 as
+    // PPO, 1 as acting in an environment.
+    for &(w, n) in &[
+        (2usize, 1430usize),
+        (8, 1430),
+        (16, 1430),
+        (64, 1430),
+        (64, 64),
+        (64, 1),
+    ] {
         let mlp = Mlp::torch_default(&[4, w, w, 2], Activation::Tanh, 1).unwrap();
         let mut tr = Trainer::new(mlp, AdamConfig::adam(1e-3), n)
             .unwrap()
@@ -86,8 +94,9 @@ fn training_steps_do_not_allocate() {
             run(&mut tr);
         }
         // Smaller batches than the workspace was sized for also reuse it.
-        tr.step(&x[..40], 10, |o, g| {
-            loss::cross_entropy(o, 10, 2, &targets[..10], g)
+        let k = n.min(10);
+        tr.step(&x[..k * 4], k, |o, g| {
+            loss::cross_entropy(o, k, 2, &targets[..k], g)
         })
         .unwrap();
         let after = ALLOCS.load(Ordering::SeqCst);

@@ -51,7 +51,8 @@ pub fn orthogonal_fill<R: Rng + ?Sized>(
     cols: usize,
     gain: f64,
     rng: &mut R,
-) {
+) -> Result<()> {
+    crate::error::check_len("orthogonal_fill weight", w.len(), rows * cols)?;
     let (tall, short) = (rows.max(cols), rows.min(cols));
     // q: `short` vectors of length `tall`.
     let mut q: Vec<Vec<f64>> = (0..short)
@@ -77,6 +78,7 @@ pub fn orthogonal_fill<R: Rng + ?Sized>(
             w[r * cols + c] = (v * gain) as f32;
         }
     }
+    Ok(())
 }
 
 /// SB3's `ortho_init`: orthogonal weights with gain `hidden_gain` (√2 in SB3) on every
@@ -88,7 +90,8 @@ pub fn orthogonal<R: Rng + ?Sized>(mlp: &mut Mlp, hidden_gain: f64, output_gain:
     let p = mlp.params_mut();
     for (l, lr) in layers.into_iter().enumerate() {
         let gain = if l == last { output_gain } else { hidden_gain };
-        orthogonal_fill(&mut p[lr.weight.clone()], lr.fan_out, lr.fan_in, gain, rng);
+        orthogonal_fill(&mut p[lr.weight.clone()], lr.fan_out, lr.fan_in, gain, rng)
+            .expect("layer ranges match fan_in × fan_out");
         p[lr.bias.clone()].fill(0.0);
     }
 }

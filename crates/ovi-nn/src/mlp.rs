@@ -123,7 +123,8 @@ impl Mlp {
     pub fn params_mut(&mut self) -> &mut [f32] {
         &mut self.params
     }
-    /// Layer `l`'s weight, `[fan_out × fan_in]` row-major.
+    /// Layer `l`'s weight, `[fan_out × fan_in]` row-major. The four per-layer accessors
+    /// panic if `l >= num_layers()` (a programming error, like slice indexing).
     pub fn weight(&self, l: usize) -> &[f32] {
         &self.params[self.layers[l].weight.clone()]
     }

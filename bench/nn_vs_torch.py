@@ -1,0 +1,80 @@
+#!/usr/bin/env python3
+"""One Adam step (forward + cross-entropy + backward + update) of a [4→w→w→2] tanh MLP at
+batch 1430, w ∈ {2, 8, 64}: PyTorch (torch.set_num_threads(1)) vs ovi-nn, same run.
+
+    python3 -m venv /tmp/venv-nn && /tmp/venv-nn/bin/pip install torch
+    /tmp/venv-nn/bin/python bench/nn_vs_torch.py [--widths 2 8 64]
+
+ovi-nn's side is `cargo bench -p ovi-nn --bench step -- <w>` (built once first); for each
+width PyTorch and ovi-nn run back to back. Both report the median of 7 blocks of ~0.2 s.
+"""
+import argparse
+import os
+import re
+import statistics
+import subprocess
+import time
+
+import torch
+import torch.nn as nn
+import torch.nn.functional as F
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def torch_ms_per_step(w, n=1430):
+    torch.manual_seed(0)
+    net = nn.Sequential(nn.Linear(4, w), nn.Tanh(), nn.Linear(w, w), nn.Tanh(), nn.Linear(w, 2))
+    opt = torch.optim.Adam(net.parameters(), lr=1e-3)
+    x = torch.randn(n, 4)
+    y = torch.randint(0, 2, (n,))
+
+    def step():
+        opt.zero_grad()
+        loss = F.cross_entropy(net(x), y)
+        loss.backward()
+        opt.step()
+
+    t = time.perf_counter()
+    reps = 0
+    while time.perf_counter() - t < 0.2:
+        step()
+        reps += 1
+    blocks = []
+    for _ in range(7):
+        t = time.perf_counter()
+        for _ in range(reps):
+            step()
+        blocks.append((time.perf_counter() - t) * 1e3 / reps)
+    return statistics.median(blocks)
+
+
+def ovi_ms_per_step(w):
+    out = subprocess.run(
+        ["cargo", "bench", "-q", "-p", "ovi-nn", "--bench", "step", "--", str(w)],
+        cwd=ROOT, check=True, capture_output=True, text=True,
+    ).stdout
+    m = re.search(r"w=(\d+) ms_per_step=([0-9.]+)", out)
+    if not m:
+        raise SystemExit(f"unexpected output from the ovi-nn bench: {out!r}")
+    return float(m.group(2))
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--widths", type=int, nargs="+", default=[2, 8, 64])
+    args = ap.parse_args()
+    torch.set_num_threads(1)
+    subprocess.run(["cargo", "bench", "-q", "-p", "ovi-nn", "--bench", "step", "--no-run"], cwd=ROOT, check=True)
+    print(f"torch {torch.__version__}, threads={torch.get_num_threads()}, batch 1430, [4→w→w→2] tanh, Adam + cross-entropy")
+    print("load average before: %.2f %.2f %.2f (2 cores; other jobs inflate both sides)" % os.getloadavg())
+    print(f"{'w':>4} {'torch ms/step':>14} {'ovi-nn ms/step':>15} {'speed-up':>9}")
+    for w in args.widths:
+        t = torch_ms_per_step(w)
+        o = ovi_ms_per_step(w)
+        print(f"{w:>4} {t:>14.4f} {o:>15.4f} {t / o:>8.1f}x")
+    print("load average after:  %.2f %.2f %.2f" % os.getloadavg())
+
+
+if __name__ == "__main__":
+    main()

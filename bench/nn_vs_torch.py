@@ -6,7 +6,7 @@ batch 1430, w ∈ {2, 8, 64}: PyTorch (torch.set_num_threads(1)) vs ovi-nn, same
     /tmp/venv-nn/bin/python bench/nn_vs_torch.py [--widths 2 8 64]
 
 ovi-nn's side is `cargo bench -p ovi-nn --bench step -- <w>` (built once first); for each
-width PyTorch and ovi-nn run back to back. Both report the median of 7 blocks of ~0.2 s.
+width PyTorch and ovi-nn run back to back. Both report the median of 7 blocks of ~0.2 s, in wall-clock and thread-CPU time.
 """
 import argparse
 import os
@@ -40,13 +40,15 @@ def torch_ms_per_step(w, n=1430):
     while time.perf_counter() - t < 0.2:
         step()
         reps += 1
-    blocks = []
+    blocks, cpu = [], []
     for _ in range(7):
         t = time.perf_counter()
+        c = time.thread_time()
         for _ in range(reps):
             step()
+        cpu.append((time.thread_time() - c) * 1e3 / reps)
         blocks.append((time.perf_counter() - t) * 1e3 / reps)
-    return statistics.median(blocks)
+    return statistics.median(blocks), statistics.median(cpu)
 
 
 def ovi_ms_per_step(w):
@@ -54,10 +56,10 @@ def ovi_ms_per_step(w):
         ["cargo", "bench", "-q", "-p", "ovi-nn", "--bench", "step", "--", str(w)],
         cwd=ROOT, check=True, capture_output=True, text=True,
     ).stdout
-    m = re.search(r"w=(\d+) ms_per_step=([0-9.]+)", out)
+    m = re.search(r"w=(\d+) ms_per_step=([0-9.]+) .*cpu_ms_per_step=([0-9.]+)", out)
     if not m:
         raise SystemExit(f"unexpected output from the ovi-nn bench: {out!r}")
-    return float(m.group(2))
+    return float(m.group(2)), float(m.group(3))
 
 
 def main():
@@ -68,11 +70,13 @@ def main():
     subprocess.run(["cargo", "bench", "-q", "-p", "ovi-nn", "--bench", "step", "--no-run"], cwd=ROOT, check=True)
     print(f"torch {torch.__version__}, threads={torch.get_num_threads()}, batch 1430, [4→w→w→2] tanh, Adam + cross-entropy")
     print("load average before: %.2f %.2f %.2f (2 cores; other jobs inflate both sides)" % os.getloadavg())
-    print(f"{'w':>4} {'torch ms/step':>14} {'ovi-nn ms/step':>15} {'speed-up':>9}")
+    print("wall = median wall-clock ms/step; cpu = median thread-CPU ms/step (excludes time")
+    print("other processes held the core, so it is the steadier number on a shared machine)")
+    print(f"{'w':>4} {'torch wall':>11} {'ovi wall':>9} {'ratio':>7}   {'torch cpu':>10} {'ovi cpu':>8} {'ratio':>7}")
     for w in args.widths:
-        t = torch_ms_per_step(w)
-        o = ovi_ms_per_step(w)
-        print(f"{w:>4} {t:>14.4f} {o:>15.4f} {t / o:>8.1f}x")
+        t, tc = torch_ms_per_step(w)
+        o, oc = ovi_ms_per_step(w)
+        print(f"{w:>4} {t:>11.4f} {o:>9.4f} {t / o:>6.1f}x   {tc:>10.4f} {oc:>8.4f} {tc / oc:>6.1f}x")
     print("load average after:  %.2f %.2f %.2f" % os.getloadavg())
 
 

@@ -1,9 +1,21 @@
 //! One Adam step (forward + cross-entropy + backward + update) of a [4→w→w→2] tanh MLP at
 //! batch 1430, w ∈ {2, 8, 64}. `cargo bench -p ovi-nn --bench step` prints one line per
-//! width, `w=<w> ms_per_step=<t>` (the median of 7 timed blocks); `bench/nn_vs_torch.py`
+//! width, `w=<w> ms_per_step=<t> ... cpu_ms_per_step=<c>` (medians of 7 timed blocks, wall
+//! clock and thread CPU time); `bench/nn_vs_torch.py`
 //! runs it and PyTorch side by side.
 use ovi_nn::{loss, Activation, AdamConfig, Mlp, Trainer};
 use std::time::Instant;
+
+/// CPU time of this thread in seconds (not counting time other processes held the core).
+fn thread_cpu() -> f64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: valid pointer to a timespec; CLOCK_THREAD_CPUTIME_ID is always available on Linux.
+    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+}
 
 fn main() {
     let n = 1430;
@@ -36,18 +48,22 @@ fn main() {
             reps += 1;
         }
         let mut times = Vec::new();
+        let mut cpu = Vec::new();
         let mut last = 0.0;
         for _ in 0..7 {
             let t = Instant::now();
+            let c = thread_cpu();
             for _ in 0..reps {
                 last = step(&mut tr);
             }
+            cpu.push((thread_cpu() - c) * 1e3 / reps as f64);
             times.push(t.elapsed().as_secs_f64() * 1e3 / reps as f64);
         }
         times.sort_by(|a, b| a.partial_cmp(b).expect("finite"));
+        cpu.sort_by(|a, b| a.partial_cmp(b).expect("finite"));
         println!(
-            "w={w} ms_per_step={:.5} min={:.5} loss={last:.4}",
-            times[3], times[0]
+            "w={w} ms_per_step={:.5} min={:.5} cpu_ms_per_step={:.5} loss={last:.4}",
+            times[3], times[0], cpu[3]
         );
     }
 }

@@ -1,0 +1,420 @@
+//! The one matrix-product entry point of the engine, `C (+)= A·B` in f32 on one thread.
+//!
+//! Activations are stored feature-major (`[features × batch]`, batch contiguous), so every
+//! product of a training step has the batch (1430 rows in OVI's CartPole runs) as a long,
+//! unit-stride axis. The crate was chosen by measuring (`tools/matmul-bench`, `cargo run
+//! --release` there; one core, µs per product, batch 1430, a quiet machine):
+//!
+//! ```text
+//! feature-major layout            hand   matrixmultiply   gemm 0.19   faer 0.24
+//! fwd W1[2x4]·Xt[4x1430]          2.35         4.58         1.76        1.18
+//! fwd W2[2x2]·Ht[2x1430]          0.70         3.82         0.29        1.13
+//! dW2 dYt[2x1430]·Htᵀ             0.43        18.42         0.23        4.23
+//! dW1 dYt[2x1430]·Xtᵀ             2.26        16.71         0.63        5.65
+//! dXt W2ᵀ[2x2]·dYt                0.58         3.11         0.43        1.31
+//! fwd W2[8x8]·Ht[8x1430]          9.76         7.49         4.13        2.92
+//! dW2 dYt[8x1430]·Htᵀ             9.20        15.89         4.89        9.62
+//! fwd W1[64x4]·Xt[4x1430]        38.61        19.51        20.32       17.69
+//! fwd W2[64x64]·Ht[64x1430]     771.08        94.89       135.83       91.31
+//! dW2 dYt[64x1430]·Htᵀ          559.88       110.12       149.09       91.43
+//! dW1 dYt[64x1430]·Xtᵀ           28.60        41.38        16.57       35.21
+//! dXt W2ᵀ[64x64]·dYt            668.36        92.83       131.98       93.87
+//! row-major layout (for contrast; batch-major activations)
+//! fwd X[1430x4]·W1ᵀ[4x2]         10.73         5.08         6.63        6.06
+//! dW2 dYᵀ[2x1430]·H[1430x2]       6.47        13.20         2.85        2.35
+//! fwd H[1430x64]·W2ᵀ[64x64]    3785.28       103.40       124.49       76.26
+//! ```
+//!
+//! So: feature-major layout, and `faer` (single-threaded) when all three dimensions are
+//! ≥ 16, where it is the fastest or close to it (≈128 GFLOP/s on the 64×64 layer).
+//! `gemm` won most small shapes, BUT gemm 0.19 allocates on every call of its general path
+//! (`gemm_basic_generic` builds a `vec![false; mc / MR]`), which breaks the engine's
+//! no-allocation rule (caught by `tests/alloc.rs`). The small shapes therefore use the two
+//! hand-written kernels below (a broadcast 4×32 register tile for `A·B` along the batch,
+//! 2×2 blocks of 16-lane dot products for weight gradients), multiversioned for
+//! AVX-512/AVX2/SSE2. Measured with the `ovi-nn` column of `tools/matmul-bench` (machine
+//! under load from parallel builds, so only the ratios mean much), e.g. µs per product:
+//!
+//! ```text
+//!                                  gemm    faer   ovi-nn
+//! fwd W1[2x4]·Xt[4x1430]           4.57    2.99    1.91
+//! fwd W2[2x2]·Ht[2x1430]           1.10    4.16    0.89
+//! dW1 dYt[2x1430]·Xtᵀ              2.49   32.56    3.36
+//! fwd W2[8x8]·Ht[8x1430]          12.66    8.06   13.60
+//! dW2 dYt[8x1430]·Htᵀ             11.31   20.59   18.74
+//! fwd W3[2x64]·Ht[64x1430]        20.27   20.24   28.89
+//! dW1 dYt[64x1430]·Xtᵀ            42.22  100.39   57.49
+//! ```
+//!
+//! i.e. the own kernels are at par with gemm at width 2 and 1.0–1.6× slower at widths
+//! 8–64, allocation-free; the 16-wide shapes were ~2× slower than faer, hence the
+//! threshold of 16.
+
+use crate::simd::multiversion;
+
+/// A strided matrix operand: element (i, j) at `data[i * rs + j * cs]`.
+#[derive(Clone, Copy)]
+pub(crate) struct Op<'a> {
+    pub data: &'a [f32],
+    pub rs: usize,
+    pub cs: usize,
+}
+
+/// Highest index touched by a `rows × cols` view with strides (rs, cs), plus one.
+#[inline]
+fn extent(rows: usize, cols: usize, rs: usize, cs: usize) -> usize {
+    if rows == 0 || cols == 0 {
+        0
+    } else {
+        (rows - 1) * rs + (cols - 1) * cs + 1
+    }
+}
+
+/// What C starts from before `A·B` is added.
+#[derive(Clone, Copy)]
+pub(crate) enum Init<'a> {
+    /// C = A·B
+    Zero,
+    /// C += A·B
+    Add,
+    /// C[i, :] = bias[i] + (A·B)[i, :] (a layer's forward pass, bias fused into the tile).
+    Bias(&'a [f32]),
+}
+
+impl Init<'_> {
+    #[inline(always)]
+    fn start(self, i: usize, current: f32) -> f32 {
+        match self {
+            Init::Zero => 0.0,
+            Init::Add => current,
+            Init::Bias(b) => b[i],
+        }
+    }
+}
+
+/// `C[m×n] = init + A[m×k]·B[k×n]`, C row-major with row stride `ldc`. Panics (internal
+/// invariant, not user input) if a view exceeds its slice.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn matmul(
+    m: usize,
+    k: usize,
+    n: usize,
+    a: Op<'_>,
+    b: Op<'_>,
+    c: &mut [f32],
+    ldc: usize,
+    init: Init<'_>,
+) {
+    if m == 0 || n == 0 {
+        return;
+    }
+    if let Init::Bias(bias) = init {
+        assert!(bias.len() >= m, "matmul: bias shorter than m");
+    }
+    if k == 0 {
+        for i in 0..m {
+            for v in &mut c[i * ldc..i * ldc + n] {
+                *v = init.start(i, *v);
+            }
+        }
+        return;
+    }
+    assert!(
+        a.data.len() >= extent(m, k, a.rs, a.cs),
+        "matmul: A view out of bounds"
+    );
+    assert!(
+        b.data.len() >= extent(k, n, b.rs, b.cs),
+        "matmul: B view out of bounds"
+    );
+    assert!(
+        c.len() >= extent(m, n, ldc, 1),
+        "matmul: C view out of bounds"
+    );
+    if m >= 16 && n >= 16 && k >= 16 {
+        // SAFETY: the asserts above bound every index faer computes from these dimensions
+        // and strides; C does not alias A or B (distinct borrows).
+        unsafe {
+            let am = faer::MatRef::<f32>::from_raw_parts(
+                a.data.as_ptr(),
+                m,
+                k,
+                a.rs as isize,
+                a.cs as isize,
+            );
+            let bm = faer::MatRef::<f32>::from_raw_parts(
+                b.data.as_ptr(),
+                k,
+                n,
+                b.rs as isize,
+                b.cs as isize,
+            );
+            let acc = match init {
+                Init::Zero => faer::Accum::Replace,
+                Init::Add => faer::Accum::Add,
+                Init::Bias(bias) => {
+                    for (i, &bi) in bias[..m].iter().enumerate() {
+                        c[i * ldc..i * ldc + n].fill(bi);
+                    }
+                    faer::Accum::Add
+                }
+            };
+            let cm = faer::MatMut::<f32>::from_raw_parts_mut(c.as_mut_ptr(), m, n, ldc as isize, 1);
+            faer::linalg::matmul::matmul(cm, acc, am, bm, 1.0f32, faer::Par::Seq);
+        }
+    } else if b.cs == 1 {
+        // Long rows of B and C (the batch): forward and input-gradient products.
+        wide(m, k, n, a, b.data, b.rs, c, ldc, init);
+    } else if a.cs == 1 && b.rs == 1 {
+        // A·Bᵀ with long rows in both (the batch reduction of weight gradients).
+        dots(m, k, n, a.data, a.rs, b.data, b.cs, c, ldc, init);
+    } else {
+        for i in 0..m {
+            for j in 0..n {
+                let mut s = init.start(i, c[i * ldc + j]);
+                for p in 0..k {
+                    s += a.data[i * a.rs + p * a.cs] * b.data[p * b.rs + j * b.cs];
+                }
+                c[i * ldc + j] = s;
+            }
+        }
+    }
+}
+
+const NR: usize = 32;
+
+multiversion! {
+/// `C[m×n] (+)= A[m×k]·B[k×n]` with B, C row-major and n long: register tiles of
+/// 4 rows × 16 columns, A's entries broadcast.
+fn wide(m: usize, k: usize, n: usize, a: Op<'_>, b: &[f32], ldb: usize, c: &mut [f32], ldc: usize, init: Init<'_>) {
+    let mut i = 0;
+    while i < m {
+        let rows = (m - i).min(4);
+        match rows {
+            4 => wide_rows::<4>(i, k, n, a, b, ldb, c, ldc, init),
+            3 => wide_rows::<3>(i, k, n, a, b, ldb, c, ldc, init),
+            2 => wide_rows::<2>(i, k, n, a, b, ldb, c, ldc, init),
+            _ => wide_rows::<1>(i, k, n, a, b, ldb, c, ldc, init),
+        }
+        i += rows;
+    }
+}
+
+}
+
+#[inline(always)]
+#[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
+fn wide_rows<const MR: usize>(
+    i0: usize,
+    k: usize,
+    n: usize,
+    a: Op<'_>,
+    b: &[f32],
+    ldb: usize,
+    c: &mut [f32],
+    ldc: usize,
+    init: Init<'_>,
+) {
+    let mut j = 0;
+    while j + NR <= n {
+        let mut acc = [[0.0f32; NR]; MR];
+        for r in 0..MR {
+            match init {
+                Init::Zero => {}
+                Init::Add => {
+                    acc[r].copy_from_slice(&c[(i0 + r) * ldc + j..(i0 + r) * ldc + j + NR])
+                }
+                Init::Bias(bias) => acc[r] = [bias[i0 + r]; NR],
+            }
+        }
+        for p in 0..k {
+            let brow: &[f32; NR] = b[p * ldb + j..p * ldb + j + NR]
+                .try_into()
+                .expect("NR slice");
+            let mut av = [0.0f32; MR];
+            for r in 0..MR {
+                av[r] = a.data[(i0 + r) * a.rs + p * a.cs];
+            }
+            for r in 0..MR {
+                for l in 0..NR {
+                    acc[r][l] += av[r] * brow[l];
+                }
+            }
+        }
+        for r in 0..MR {
+            c[(i0 + r) * ldc + j..(i0 + r) * ldc + j + NR].copy_from_slice(&acc[r]);
+        }
+        j += NR;
+    }
+    // Column tail: same accumulation order per element as the tiles.
+    for r in 0..MR {
+        for jj in j..n {
+            let mut s = init.start(i0 + r, c[(i0 + r) * ldc + jj]);
+            for p in 0..k {
+                s += a.data[(i0 + r) * a.rs + p * a.cs] * b[p * ldb + jj];
+            }
+            c[(i0 + r) * ldc + jj] = s;
+        }
+    }
+}
+
+/// Lanes of the dot-product accumulators: one AVX-512 register, two AVX2, four SSE2.
+/// Fixed in code (not by the CPU), so the summation order never changes.
+const LANES: usize = 16;
+
+#[inline(always)]
+fn lane_sum(acc: &[f32; LANES]) -> f32 {
+    let mut h = [0.0f32; 8];
+    for l in 0..8 {
+        h[l] = acc[l] + acc[l + 8];
+    }
+    ((h[0] + h[4]) + (h[1] + h[5])) + ((h[2] + h[6]) + (h[3] + h[7]))
+}
+
+multiversion! {
+/// `C[m×n] (+)= A[m×K]·Bᵀ` where row i of A and row j of B (`[n×K]`) are long contiguous
+/// vectors (the batch): 2×2 blocks of dot products with 16-lane accumulators, lanes and
+/// tails summed in a fixed order.
+fn dots(m: usize, kk: usize, n: usize, a: &[f32], lda: usize, b: &[f32], ldb: usize, c: &mut [f32], ldc: usize, init: Init<'_>) {
+    let body = kk / LANES * LANES;
+    let tail = |x: &[f32], y: &[f32]| -> f32 { x[body..kk].iter().zip(&y[body..kk]).map(|(p, q)| p * q).fold(0.0, |s, v| s + v) };
+    let mut store = |i: usize, j: usize, v: f32| {
+        let idx = i * ldc + j;
+        c[idx] = init.start(i, c[idx]) + v;
+    };
+    let mut i = 0;
+    while i < m {
+        let two_i = i + 1 < m;
+        let mut j = 0;
+        while j < n {
+            let two_j = j + 1 < n;
+            let a0 = &a[i * lda..i * lda + kk];
+            let b0 = &b[j * ldb..j * ldb + kk];
+            if two_i && two_j {
+                let a1 = &a[(i + 1) * lda..(i + 1) * lda + kk];
+                let b1 = &b[(j + 1) * ldb..(j + 1) * ldb + kk];
+                let (mut s00, mut s01, mut s10, mut s11) = ([0.0f32; LANES], [0.0f32; LANES], [0.0f32; LANES], [0.0f32; LANES]);
+                for (((x0, x1), y0), y1) in a0[..body]
+                    .chunks_exact(LANES)
+                    .zip(a1[..body].chunks_exact(LANES))
+                    .zip(b0[..body].chunks_exact(LANES))
+                    .zip(b1[..body].chunks_exact(LANES))
+                {
+                    for l in 0..LANES {
+                        s00[l] += x0[l] * y0[l];
+                        s01[l] += x0[l] * y1[l];
+                        s10[l] += x1[l] * y0[l];
+                        s11[l] += x1[l] * y1[l];
+                    }
+                }
+                store(i, j, lane_sum(&s00) + tail(a0, b0));
+                store(i, j + 1, lane_sum(&s01) + tail(a0, b1));
+                store(i + 1, j, lane_sum(&s10) + tail(a1, b0));
+                store(i + 1, j + 1, lane_sum(&s11) + tail(a1, b1));
+                j += 2;
+            } else {
+                // Edge row or column: one dot at a time, same lane structure.
+                let (ri, rj) = (if two_i { 2 } else { 1 }, if two_j { 2 } else { 1 });
+                for (ii, jj) in (i..i + ri).flat_map(|ii| (j..j + rj).map(move |jj| (ii, jj))) {
+                    let x = &a[ii * lda..ii * lda + kk];
+                    let y = &b[jj * ldb..jj * ldb + kk];
+                    let mut s = [0.0f32; LANES];
+                    for (xc, yc) in x[..body].chunks_exact(LANES).zip(y[..body].chunks_exact(LANES)) {
+                        for l in 0..LANES {
+                            s[l] += xc[l] * yc[l];
+                        }
+                    }
+                    store(ii, jj, lane_sum(&s) + tail(x, y));
+                }
+                j += if two_j { 2 } else { 1 };
+            }
+        }
+        i += if two_i { 2 } else { 1 };
+    }
+}
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn naive(m: usize, k: usize, n: usize, a: Op<'_>, b: Op<'_>) -> Vec<f64> {
+        let mut c = vec![0.0; m * n];
+        for i in 0..m {
+            for j in 0..n {
+                for p in 0..k {
+                    c[i * n + j] +=
+                        a.data[i * a.rs + p * a.cs] as f64 * b.data[p * b.rs + j * b.cs] as f64;
+                }
+            }
+        }
+        c
+    }
+
+    #[test]
+    fn every_path_matches_naive() {
+        // (m, k, n, A (rs, cs), B (rs, cs)): covers faer, the wide and dot kernels (with
+        // tiles and tails) and the generic fallback.
+        type Case = (usize, usize, usize, (usize, usize), (usize, usize));
+        let cases: &[Case] = &[
+            (3, 5, 37, (1, 3), (37, 1)),     // wide, A transposed view, column tail
+            (9, 4, 50, (4, 1), (50, 1)),     // wide, row tiles 4+4+1
+            (2, 100, 3, (100, 1), (1, 100)), // dots 2×2 + tail column, lane tail
+            (5, 19, 4, (19, 1), (1, 19)),    // dots with odd rows
+            (40, 33, 50, (33, 1), (50, 1)),  // faer
+            (64, 64, 64, (1, 64), (1, 64)),  // faer, both transposed
+            (3, 4, 5, (1, 3), (1, 4)),       // generic fallback
+        ];
+        for &(m, k, n, (ars, acs), (brs, bcs)) in cases {
+            let a: Vec<f32> = (0..m * k).map(|i| ((i * 37 % 11) as f32) - 5.0).collect();
+            let b: Vec<f32> = (0..k * n)
+                .map(|i| ((i * 17 % 7) as f32) * 0.5 - 1.0)
+                .collect();
+            let av = Op {
+                data: &a,
+                rs: ars,
+                cs: acs,
+            };
+            let bv = Op {
+                data: &b,
+                rs: brs,
+                cs: bcs,
+            };
+            let want = naive(m, k, n, av, bv);
+            let ldc = n + 3;
+            let mut c = vec![1.0f32; m * ldc];
+            matmul(m, k, n, av, bv, &mut c, ldc, Init::Add);
+            for i in 0..m {
+                for j in 0..n {
+                    assert!(
+                        (c[i * ldc + j] as f64 - (want[i * n + j] + 1.0)).abs() < 1e-3,
+                        "accumulate {m}x{k}x{n} at ({i},{j})"
+                    );
+                }
+                assert!(
+                    c[i * ldc + n..(i + 1) * ldc].iter().all(|&v| v == 1.0),
+                    "padding touched"
+                );
+            }
+            matmul(m, k, n, av, bv, &mut c, ldc, Init::Zero);
+            for i in 0..m {
+                for j in 0..n {
+                    assert!(
+                        (c[i * ldc + j] as f64 - want[i * n + j]).abs() < 1e-3,
+                        "replace {m}x{k}x{n} at ({i},{j})"
+                    );
+                }
+            }
+            let bias: Vec<f32> = (0..m).map(|i| i as f32 * 0.25 - 2.0).collect();
+            matmul(m, k, n, av, bv, &mut c, ldc, Init::Bias(&bias));
+            for i in 0..m {
+                for j in 0..n {
+                    assert!(
+                        (c[i * ldc + j] as f64 - want[i * n + j] - bias[i] as f64).abs() < 1e-3,
+                        "bias {m}x{k}x{n} at ({i},{j})"
+                    );
+                }
+            }
+        }
+    }
+}

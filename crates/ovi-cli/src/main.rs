@@ -9,6 +9,7 @@ use std::io::IsTerminal;
 use std::path::PathBuf;
 
 mod env_cmd;
+mod expert_cmd;
 
 #[derive(Parser)]
 #[command(
@@ -31,6 +32,9 @@ enum Command {
     /// Gymnasium-compatible environments: list, replay an action file, benchmark.
     #[command(subcommand)]
     Env(env_cmd::EnvCommand),
+    /// Expert policies: train (PPO/DQN), evaluate, import from Stable-Baselines3.
+    #[command(subcommand)]
+    Expert(expert_cmd::ExpertCommand),
 }
 
 #[derive(Args)]
@@ -218,6 +222,7 @@ fn main() {
         Command::Reproduce(a) => reproduce(a),
         Command::Tabular(c) => tabular(c),
         Command::Env(c) => env_cmd::run(c),
+        Command::Expert(c) => expert_cmd::run(c),
     };
     if let Err(e) = r {
         eprintln!("error: {e:#}");

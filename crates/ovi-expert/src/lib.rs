@@ -131,7 +131,23 @@ impl EvalResult {
 }
 
 /// (file name in `assets/experts/`, env id, bytes) of every compiled-in expert.
-const SHIPPED: &[(&str, &str, &[u8])] = &[];
+const SHIPPED: &[(&str, &str, &[u8])] = &[
+    (
+        "cartpole_ppo.safetensors",
+        "CartPole-v1",
+        include_bytes!("../../../assets/experts/cartpole_ppo.safetensors"),
+    ),
+    (
+        "acrobot_ppo.safetensors",
+        "Acrobot-v1",
+        include_bytes!("../../../assets/experts/acrobot_ppo.safetensors"),
+    ),
+    (
+        "pendulum11_dqn.safetensors",
+        "Pendulum-v1",
+        include_bytes!("../../../assets/experts/pendulum11_dqn.safetensors"),
+    ),
+];
 
 thread_local! {
     /// Per-thread forward workspaces keyed by architecture, so `&self` queries do not

@@ -143,6 +143,11 @@ const SHIPPED: &[(&str, &str, &[u8])] = &[
         include_bytes!("../../../assets/experts/acrobot_ppo.safetensors"),
     ),
     (
+        "lunarlander_ppo.safetensors",
+        "LunarLander-v3",
+        include_bytes!("../../../assets/experts/lunarlander_ppo.safetensors"),
+    ),
+    (
         "pendulum11_dqn.safetensors",
         "Pendulum-v1",
         include_bytes!("../../../assets/experts/pendulum11_dqn.safetensors"),

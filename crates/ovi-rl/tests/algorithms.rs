@@ -131,3 +131,19 @@ fn bad_configs_are_errors() {
     assert!(train_ppo("Pendulum-v1", None, &small_ppo(0), false).is_err()); // continuous
     assert!(train_dqn("NoSuchEnv-v0", None, &DqnConfig::default(), false).is_err());
 }
+
+/// The shipped CartPole expert is reproducible: its recorded command retrains the same
+/// weights bit for bit (1M steps; run with
+/// `cargo test --release -p ovi-rl --test algorithms -- --ignored`).
+#[test]
+#[ignore]
+fn shipped_cartpole_expert_retrains_bit_identically() {
+    let shipped = ovi_expert::Expert::shipped("CartPole-v1").unwrap();
+    let cfg = PpoConfig {
+        seed: 0,
+        ..PpoConfig::default()
+    };
+    let out = train_ppo("CartPole-v1", None, &cfg, false).unwrap();
+    assert_eq!(out.policy.params(), shipped.policy.params());
+    assert_eq!(out.value.params(), shipped.value.as_ref().unwrap().params());
+}

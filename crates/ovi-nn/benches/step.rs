@@ -19,15 +19,8 @@ fn thread_cpu() -> f64 {
 
 fn main() {
     let n = 1430;
-    let widths: Vec<usize> = std::env::args()
-        .skip(1)
-        .filter_map(|a| a.parse().ok())
-        .collect();
-    let widths = if widths.is_empty() {
-        vec![2, 8, 64]
-    } else {
-        widths
-    };
+    let widths: Vec<usize> = std::env::args().skip(1).filter_map(|a| a.parse().ok()).collect();
+    let widths = if widths.is_empty() { vec![2, 8, 64] } else { widths };
     let x: Vec<f32> = (0..n * 4)
         .map(|i| ((i * 7919 % 1000) as f32) * 2e-3 - 1.0)
         .collect();

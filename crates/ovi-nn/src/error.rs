@@ -30,10 +30,7 @@ pub enum NnError {
     Workspace(String),
     /// Reading or writing a weight file failed at the OS level.
     #[error("{}: {source}", path.display())]
-    Io {
-        path: PathBuf,
-        source: std::io::Error,
-    },
+    Io { path: PathBuf, source: std::io::Error },
     /// A weight file is not a valid safetensors file or lacks ovi's metadata.
     #[error("{}: {msg}", path.display())]
     Format { path: PathBuf, msg: String },
@@ -52,10 +49,6 @@ pub(crate) fn check_len(what: &'static str, got: usize, expected: usize) -> Resu
     if got == expected {
         Ok(())
     } else {
-        Err(NnError::Length {
-            what,
-            expected,
-            got,
-        })
+        Err(NnError::Length { what, expected, got })
     }
 }

@@ -168,11 +168,7 @@ mod tests {
         )
         .unwrap();
         for (l, lr) in m.layers().iter().enumerate() {
-            let gain = if l == 2 {
-                SB3_ACTION_GAIN
-            } else {
-                SB3_HIDDEN_GAIN
-            };
+            let gain = if l == 2 { SB3_ACTION_GAIN } else { SB3_HIDDEN_GAIN };
             let w = m.weight(l);
             let (r, c) = (lr.fan_out, lr.fan_in);
             // The short side's Gram matrix is gain² I.
@@ -180,13 +176,9 @@ mod tests {
             for i in 0..short {
                 for j in 0..short {
                     let d: f64 = if r >= c {
-                        (0..r)
-                            .map(|k| w[k * c + i] as f64 * w[k * c + j] as f64)
-                            .sum()
+                        (0..r).map(|k| w[k * c + i] as f64 * w[k * c + j] as f64).sum()
                     } else {
-                        (0..c)
-                            .map(|k| w[i * c + k] as f64 * w[j * c + k] as f64)
-                            .sum()
+                        (0..c).map(|k| w[i * c + k] as f64 * w[j * c + k] as f64).sum()
                     };
                     let want = if i == j { gain * gain } else { 0.0 };
                     assert!(

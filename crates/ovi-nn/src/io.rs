@@ -58,10 +58,7 @@ impl NetFile {
                 what: "network prefix",
                 msg: format!(
                     "no network `{prefix}` in file (has {:?})",
-                    self.nets
-                        .iter()
-                        .map(|(p, _)| p.as_str())
-                        .collect::<Vec<_>>()
+                    self.nets.iter().map(|(p, _)| p.as_str()).collect::<Vec<_>>()
                 ),
             }),
         }
@@ -125,10 +122,7 @@ pub fn to_bytes(nets: &[(&str, &Mlp)], metadata: &BTreeMap<String, String>) -> R
             })
             .collect(),
     };
-    let mut meta: HashMap<String, String> = metadata
-        .iter()
-        .map(|(k, v)| (k.clone(), v.clone()))
-        .collect();
+    let mut meta: HashMap<String, String> = metadata.iter().map(|(k, v)| (k.clone(), v.clone())).collect();
     meta.insert(
         NETS_KEY.into(),
         serde_json::to_string(&arch).expect("plain struct serializes"),
@@ -141,11 +135,7 @@ pub fn to_bytes(nets: &[(&str, &Mlp)], metadata: &BTreeMap<String, String>) -> R
                 vec![lr.fan_out, lr.fan_in],
                 f32_bytes(m.weight(l)),
             ));
-            bufs.push((
-                tensor_name(p, l, "bias"),
-                vec![lr.fan_out],
-                f32_bytes(m.bias(l)),
-            ));
+            bufs.push((tensor_name(p, l, "bias"), vec![lr.fan_out], f32_bytes(m.bias(l))));
         }
     }
     let views = bufs
@@ -180,11 +170,7 @@ pub fn save(
     let name = path
         .file_name()
         .ok_or_else(|| io(std::io::Error::other("path has no file name")))?;
-    let tmp = path.with_file_name(format!(
-        ".{}.tmp-{}",
-        name.to_string_lossy(),
-        std::process::id()
-    ));
+    let tmp = path.with_file_name(format!(".{}.tmp-{}", name.to_string_lossy(), std::process::id()));
     let result = (|| {
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(&bytes)?;
@@ -199,11 +185,7 @@ pub fn save(
 }
 
 /// [`save`] for a single network with the plain names `0.weight, 0.bias, ...`.
-pub fn save_mlp(
-    path: impl AsRef<Path>,
-    mlp: &Mlp,
-    metadata: &BTreeMap<String, String>,
-) -> Result<()> {
+pub fn save_mlp(path: impl AsRef<Path>, mlp: &Mlp, metadata: &BTreeMap<String, String>) -> Result<()> {
     save(path, &[("", mlp)], metadata)
 }
 
@@ -240,10 +222,9 @@ pub fn from_bytes(bytes: &[u8], origin: &Path) -> Result<NetFile> {
         path: origin.to_path_buf(),
         msg,
     };
-    let (_, header) = SafeTensors::read_metadata(bytes)
-        .map_err(|e| fmt(format!("not a safetensors file: {e}")))?;
-    let st =
-        SafeTensors::deserialize(bytes).map_err(|e| fmt(format!("not a safetensors file: {e}")))?;
+    let (_, header) =
+        SafeTensors::read_metadata(bytes).map_err(|e| fmt(format!("not a safetensors file: {e}")))?;
+    let st = SafeTensors::deserialize(bytes).map_err(|e| fmt(format!("not a safetensors file: {e}")))?;
     let mut metadata: BTreeMap<String, String> = header
         .metadata()
         .as_ref()
@@ -267,8 +248,7 @@ pub fn from_bytes(bytes: &[u8], origin: &Path) -> Result<NetFile> {
     for net in &arch.nets {
         let act = Activation::from_name(&net.activation)
             .map_err(|e| fmt(format!("network `{}`: {e}", net.prefix)))?;
-        let mut m = Mlp::zeros(&net.sizes, act)
-            .map_err(|e| fmt(format!("network `{}`: {e}", net.prefix)))?;
+        let mut m = Mlp::zeros(&net.sizes, act).map_err(|e| fmt(format!("network `{}`: {e}", net.prefix)))?;
         for l in 0..m.num_layers() {
             let lr = m.layers()[l].clone();
             for (kind, shape) in [

@@ -141,13 +141,7 @@ pub fn sample_from_logits(logits: &[f32], u: f64) -> usize {
 const BLOCK: usize = 64;
 
 /// `F.cross_entropy(logits, targets)`: mean over rows of −log softmax(z)[target].
-pub fn cross_entropy(
-    logits: &[f32],
-    n: usize,
-    a: usize,
-    targets: &[usize],
-    grad: &mut [f32],
-) -> Result<f32> {
+pub fn cross_entropy(logits: &[f32], n: usize, a: usize, targets: &[usize], grad: &mut [f32]) -> Result<f32> {
     check_shape("cross_entropy logits", logits, n, a, grad)?;
     check_len("cross_entropy targets", targets.len(), n)?;
     for (i, &t) in targets.iter().enumerate() {
@@ -181,11 +175,7 @@ fn ce_blocks(logits: &[f32], n: usize, a: usize, targets: &[usize], grad: &mut [
         let rows = (n - r0).min(BLOCK);
         let z = &logits[r0 * a..(r0 + rows) * a];
         let g = &mut grad[r0 * a..(r0 + rows) * a];
-        for ((zr, gr), m) in z
-            .chunks_exact(a)
-            .zip(g.chunks_exact_mut(a))
-            .zip(mx.iter_mut())
-        {
+        for ((zr, gr), m) in z.chunks_exact(a).zip(g.chunks_exact_mut(a)).zip(mx.iter_mut()) {
             *m = zr.iter().copied().fold(f32::NEG_INFINITY, f32::max);
             for (gk, &zk) in gr.iter_mut().zip(zr) {
                 *gk = zk - *m;
@@ -404,11 +394,7 @@ pub fn ppo_clipped(
     let inv_n = 1.0 / n as f32;
     let (lo, hi) = (1.0 - clip_range, 1.0 + clip_range);
     let (mut pl, mut ent, mut kl, mut clipped) = (0.0f64, 0.0f64, 0.0f64, 0usize);
-    for (i, (z, g)) in logits
-        .chunks_exact(a)
-        .zip(grad.chunks_exact_mut(a))
-        .enumerate()
-    {
+    for (i, (z, g)) in logits.chunks_exact(a).zip(grad.chunks_exact_mut(a)).enumerate() {
         let act = actions[i];
         check_index("ppo actions", i, act, a)?;
         let (max, lse) = softmax_into(z, g); // g now holds p
@@ -494,24 +480,10 @@ mod tests {
     fn errors_name_the_argument() {
         let mut g = [0.0; 4];
         let e = cross_entropy(&[0.0; 4], 2, 2, &[0, 2], &mut g).unwrap_err();
-        assert_eq!(
-            e.to_string(),
-            "cross_entropy targets[1] = 2 is out of range 0..2"
-        );
+        assert_eq!(e.to_string(), "cross_entropy targets[1] = 2 is out of range 0..2");
         let e = cross_entropy(&[0.0; 4], 2, 2, &[0], &mut g).unwrap_err();
         assert!(e.to_string().contains("cross_entropy targets"), "{e}");
-        assert!(ppo_clipped(
-            &[0.0; 4],
-            2,
-            2,
-            &[0, 1],
-            &[0.0; 2],
-            &[0.0; 2],
-            -0.1,
-            0.0,
-            &mut g
-        )
-        .is_err());
+        assert!(ppo_clipped(&[0.0; 4], 2, 2, &[0, 1], &[0.0; 2], &[0.0; 2], -0.1, 0.0, &mut g).is_err());
     }
 
     #[test]

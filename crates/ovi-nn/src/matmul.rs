@@ -127,28 +127,13 @@ pub(crate) fn matmul(
         b.data.len() >= extent(k, n, b.rs, b.cs),
         "matmul: B view out of bounds"
     );
-    assert!(
-        c.len() >= extent(m, n, ldc, 1),
-        "matmul: C view out of bounds"
-    );
+    assert!(c.len() >= extent(m, n, ldc, 1), "matmul: C view out of bounds");
     if m >= 16 && n >= 16 && k >= 16 {
         // SAFETY: the asserts above bound every index faer computes from these dimensions
         // and strides; C does not alias A or B (distinct borrows).
         unsafe {
-            let am = faer::MatRef::<f32>::from_raw_parts(
-                a.data.as_ptr(),
-                m,
-                k,
-                a.rs as isize,
-                a.cs as isize,
-            );
-            let bm = faer::MatRef::<f32>::from_raw_parts(
-                b.data.as_ptr(),
-                k,
-                n,
-                b.rs as isize,
-                b.cs as isize,
-            );
+            let am = faer::MatRef::<f32>::from_raw_parts(a.data.as_ptr(), m, k, a.rs as isize, a.cs as isize);
+            let bm = faer::MatRef::<f32>::from_raw_parts(b.data.as_ptr(), k, n, b.rs as isize, b.cs as isize);
             let acc = match init {
                 Init::Zero => faer::Accum::Replace,
                 Init::Add => faer::Accum::Add,
@@ -221,16 +206,12 @@ fn wide_rows<const MR: usize>(
         for r in 0..MR {
             match init {
                 Init::Zero => {}
-                Init::Add => {
-                    acc[r].copy_from_slice(&c[(i0 + r) * ldc + j..(i0 + r) * ldc + j + NR])
-                }
+                Init::Add => acc[r].copy_from_slice(&c[(i0 + r) * ldc + j..(i0 + r) * ldc + j + NR]),
                 Init::Bias(bias) => acc[r] = [bias[i0 + r]; NR],
             }
         }
         for p in 0..k {
-            let brow: &[f32; NR] = b[p * ldb + j..p * ldb + j + NR]
-                .try_into()
-                .expect("NR slice");
+            let brow: &[f32; NR] = b[p * ldb + j..p * ldb + j + NR].try_into().expect("NR slice");
             let mut av = [0.0f32; MR];
             for r in 0..MR {
                 av[r] = a.data[(i0 + r) * a.rs + p * a.cs];
@@ -343,8 +324,7 @@ mod tests {
         for i in 0..m {
             for j in 0..n {
                 for p in 0..k {
-                    c[i * n + j] +=
-                        a.data[i * a.rs + p * a.cs] as f64 * b.data[p * b.rs + j * b.cs] as f64;
+                    c[i * n + j] += a.data[i * a.rs + p * a.cs] as f64 * b.data[p * b.rs + j * b.cs] as f64;
                 }
             }
         }
@@ -367,9 +347,7 @@ mod tests {
         ];
         for &(m, k, n, (ars, acs), (brs, bcs)) in cases {
             let a: Vec<f32> = (0..m * k).map(|i| ((i * 37 % 11) as f32) - 5.0).collect();
-            let b: Vec<f32> = (0..k * n)
-                .map(|i| ((i * 17 % 7) as f32) * 0.5 - 1.0)
-                .collect();
+            let b: Vec<f32> = (0..k * n).map(|i| ((i * 17 % 7) as f32) * 0.5 - 1.0).collect();
             let av = Op {
                 data: &a,
                 rs: ars,

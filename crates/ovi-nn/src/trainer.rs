@@ -77,9 +77,7 @@ impl Trainer {
         let value = loss(out, d_out)?;
         zero(&mut self.grads);
         self.mlp.backward(&mut self.ws, d_out, &mut self.grads)?;
-        let grad_norm = self
-            .max_grad_norm
-            .map(|c| clip_grad_norm(&mut self.grads, c));
+        let grad_norm = self.max_grad_norm.map(|c| clip_grad_norm(&mut self.grads, c));
         self.opt.step(self.mlp.params_mut(), &self.grads)?;
         Ok(StepOutcome { value, grad_norm })
     }

@@ -63,27 +63,21 @@ fn training_steps_do_not_allocate() {
             .with_max_grad_norm(0.5);
         let x = batch(n, 4);
         let targets: Vec<usize> = (0..n).map(|i| i % 2).collect();
-        let pi: Vec<f32> = (0..n * 2)
-            .map(|i| if i % 2 == 0 { 0.3 } else { 0.7 })
-            .collect();
+        let pi: Vec<f32> = (0..n * 2).map(|i| if i % 2 == 0 { 0.3 } else { 0.7 }).collect();
         let old_lp = vec![-0.7f32; n];
         let adv: Vec<f32> = (0..n).map(|i| (i % 5) as f32 - 2.0).collect();
         let tq = vec![0.5f32; n];
         let run = |tr: &mut Trainer| {
             tr.step(&x, n, |o, g| loss::cross_entropy(o, n, 2, &targets, g))
                 .unwrap();
-            tr.step(&x, n, |o, g| {
-                loss::ovi_linear_loss(o, n, 2, &targets, &pi, g)
-            })
-            .unwrap();
+            tr.step(&x, n, |o, g| loss::ovi_linear_loss(o, n, 2, &targets, &pi, g))
+                .unwrap();
             tr.step(&x, n, |o, g| {
                 loss::ppo_clipped(o, n, 2, &targets, &old_lp, &adv, 0.2, 0.01, g)
             })
             .unwrap();
-            tr.step(&x, n, |o, g| {
-                loss::huber_selected(o, n, 2, &targets, &tq, g)
-            })
-            .unwrap();
+            tr.step(&x, n, |o, g| loss::huber_selected(o, n, 2, &targets, &tq, g))
+                .unwrap();
             tr.step(&x, n, |o, g| loss::cross_entropy_soft(o, n, 2, &pi, g))
                 .unwrap();
         };

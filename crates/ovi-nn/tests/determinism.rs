@@ -24,9 +24,7 @@ fn train(seed: u64, w: usize) -> Vec<f32> {
 fn bit_identical_across_threads() {
     for w in [2, 64] {
         let a = train(11, w);
-        let handles: Vec<_> = (0..3)
-            .map(|_| std::thread::spawn(move || train(11, w)))
-            .collect();
+        let handles: Vec<_> = (0..3).map(|_| std::thread::spawn(move || train(11, w))).collect();
         for h in handles {
             let b = h.join().unwrap();
             assert!(

@@ -16,14 +16,7 @@ fn check(what: &str, x0: &[f32], analytic: &[f32], h: f32, f: impl Fn(&[f32]) ->
 
 /// With `kinks`, coordinates whose one-sided differences disagree (a ReLU switched inside
 /// the step) are skipped; at most 5% may be.
-fn check_kinks(
-    what: &str,
-    x0: &[f32],
-    analytic: &[f32],
-    h: f32,
-    kinks: bool,
-    f: impl Fn(&[f32]) -> f32,
-) {
+fn check_kinks(what: &str, x0: &[f32], analytic: &[f32], h: f32, kinks: bool, f: impl Fn(&[f32]) -> f32) {
     let mut x = x0.to_vec();
     let mut max_abs = 0.0f32;
     let mut skipped = 0;
@@ -139,17 +132,11 @@ fn ppo_surrogate_and_entropy() {
         let mut g = vec![0.0; N * A];
         let r = loss::ppo_clipped(&z, N, A, &act, &old, &adv, 0.2, ent_coef, &mut g).unwrap();
         assert!(r.clip_fraction > 0.0 && r.clip_fraction < 1.0);
-        check(
-            &format!("ppo_clipped ent_coef={ent_coef}"),
-            &z,
-            &g,
-            2e-3,
-            |z| {
-                loss::ppo_clipped(z, N, A, &act, &old, &adv, 0.2, ent_coef, &mut [0.0; N * A])
-                    .unwrap()
-                    .loss
-            },
-        );
+        check(&format!("ppo_clipped ent_coef={ent_coef}"), &z, &g, 2e-3, |z| {
+            loss::ppo_clipped(z, N, A, &act, &old, &adv, 0.2, ent_coef, &mut [0.0; N * A])
+                .unwrap()
+                .loss
+        });
     }
 }
 

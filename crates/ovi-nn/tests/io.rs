@@ -48,10 +48,7 @@ fn round_trip_single_and_multi() {
         .unwrap_err()
         .to_string()
         .contains("no network `value`"));
-    assert!(
-        io::load_mlp(&p2).is_err(),
-        "two nets are not one unnamed net"
-    );
+    assert!(io::load_mlp(&p2).is_err(), "two nets are not one unnamed net");
 }
 
 #[test]
@@ -88,14 +85,12 @@ fn errors_name_the_problem() {
     let e = io::from_bytes(b"not a file", p).unwrap_err();
     assert!(
         matches!(e, NnError::Format { .. })
-            && e.to_string()
-                .starts_with("w.safetensors: not a safetensors file"),
+            && e.to_string().starts_with("w.safetensors: not a safetensors file"),
         "{e}"
     );
     // A plain safetensors file without ovi metadata.
     let data = vec![0u8; 8];
-    let view =
-        safetensors::tensor::TensorView::new(safetensors::Dtype::F32, vec![2], &data).unwrap();
+    let view = safetensors::tensor::TensorView::new(safetensors::Dtype::F32, vec![2], &data).unwrap();
     let plain = safetensors::serialize([("0.weight", view)], None).unwrap();
     assert!(io::from_bytes(&plain, p)
         .unwrap_err()
@@ -109,8 +104,7 @@ fn errors_name_the_problem() {
     // metadata says [3,5,2] but whose tensors are [3,6,2].
     let st = safetensors::SafeTensors::deserialize(&wrong).unwrap();
     let (_, hm) = safetensors::SafeTensors::read_metadata(&good).unwrap();
-    let tensors: Vec<(String, safetensors::tensor::TensorView<'_>)> =
-        st.tensors().into_iter().collect();
+    let tensors: Vec<(String, safetensors::tensor::TensorView<'_>)> = st.tensors().into_iter().collect();
     let mixed = safetensors::serialize(tensors, hm.metadata().clone()).unwrap();
     let e = io::from_bytes(&mixed, p).unwrap_err();
     assert_eq!(
@@ -119,16 +113,8 @@ fn errors_name_the_problem() {
     );
     // Missing tensor.
     let st = safetensors::SafeTensors::deserialize(&good).unwrap();
-    let some: Vec<_> = st
-        .tensors()
-        .into_iter()
-        .filter(|(n, _)| n != "2.bias")
-        .collect();
-    let e = io::from_bytes(
-        &safetensors::serialize(some, hm.metadata().clone()).unwrap(),
-        p,
-    )
-    .unwrap_err();
+    let some: Vec<_> = st.tensors().into_iter().filter(|(n, _)| n != "2.bias").collect();
+    let e = io::from_bytes(&safetensors::serialize(some, hm.metadata().clone()).unwrap(), p).unwrap_err();
     assert_eq!(e.to_string(), "w.safetensors: tensor `2.bias`: missing");
     // Extra tensor.
     let mut more: Vec<_> = st.tensors().into_iter().collect();
@@ -137,11 +123,7 @@ fn errors_name_the_problem() {
         "4.weight".to_string(),
         safetensors::tensor::TensorView::new(safetensors::Dtype::F32, vec![1], &extra).unwrap(),
     ));
-    let e = io::from_bytes(
-        &safetensors::serialize(more, hm.metadata().clone()).unwrap(),
-        p,
-    )
-    .unwrap_err();
+    let e = io::from_bytes(&safetensors::serialize(more, hm.metadata().clone()).unwrap(), p).unwrap_err();
     assert!(
         e.to_string()
             .contains("tensor `4.weight`: not part of any network"),

@@ -123,11 +123,7 @@ fn forward_losses_and_gradients_match_torch() {
             close(&format!("{label} {name} d_out"), &d, &f32s(&want["d_out"]));
             let mut g = vec![0.0; m.num_params()];
             m.backward(&mut ws, &d, &mut g).unwrap();
-            close(
-                &format!("{label} {name} param grads"),
-                &g,
-                &f32s(&want["grads"]),
-            );
+            close(&format!("{label} {name} param grads"), &g, &f32s(&want["grads"]));
             checked += 1;
         }
         assert_eq!(
@@ -197,11 +193,7 @@ fn optimizer_steps_match_torch() {
                     );
                 }
             }
-            close(
-                &format!("{label} grad norms"),
-                &norms,
-                &f32s(&want["grad_norms"]),
-            );
+            close(&format!("{label} grad norms"), &norms, &f32s(&want["grad_norms"]));
         }
     }
 }

@@ -1,0 +1,277 @@
+//! Hyperparameters. Every `Default` is the paper's or the authors' value; each field says
+//! where it comes from ("authors' code" = github.com/lviano/ovi `gym_code/`, see PAPER-MAP §7).
+
+use serde::{Deserialize, Serialize};
+
+/// How the policy network is moved towards the current Q network.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PolicyStep {
+    /// Fit π_ψ to softmax(η·Q_k) by cross-entropy (authors' "sm" mode, the reported one).
+    #[default]
+    Softmax,
+    /// Fit π_ψ to the mirror-ascent target ∝ π_k·exp(η·Q_k) by cross-entropy
+    /// (the paper's exponential-weights update, L663).
+    MirrorAscent,
+    /// Soft-DQN-style: regress the policy logits onto η·Q_k(s,·) (all actions, MSE), so the
+    /// policy is the Boltzmann policy of a soft Q-network (alg:approximateOVI's wording).
+    SoftDqn,
+}
+
+impl PolicyStep {
+    pub fn name(self) -> &'static str {
+        match self {
+            PolicyStep::Softmax => "softmax",
+            PolicyStep::MirrorAscent => "mirror-ascent",
+            PolicyStep::SoftDqn => "soft-dqn",
+        }
+    }
+}
+
+/// OVI, stationary neural approximation (alg:approximateOVI).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct OviConfig {
+    /// Inner iterations per round (paper's K = 50, L2424; authors' `L = 50`).
+    pub inner_iterations: usize,
+    /// Adam steps per Q update (authors' code: `Q_STEPS = 10`).
+    pub q_steps: usize,
+    /// Adam steps per policy fit (authors' code: `PI_STEPS = 10`).
+    pub policy_steps: usize,
+    /// Step size η (authors' code: `ETA = 0.1`).
+    pub eta: f32,
+    /// Q network learning rate (authors' code: `q_lr = 1e-3`).
+    pub q_lr: f64,
+    /// Policy network learning rate (authors' code: `PI_LR = 1e-3`).
+    pub policy_lr: f64,
+    /// Policy step (authors' reported results: "sm").
+    pub policy_step: PolicyStep,
+    /// Fraction of each round's budget spent on learner roll-outs; the rest is drawn from the
+    /// offline expert dataset (authors' code: `n_learner = tau_per_iter // 2`).
+    pub learner_fraction: f64,
+}
+
+impl Default for OviConfig {
+    fn default() -> Self {
+        OviConfig {
+            inner_iterations: 50,
+            q_steps: 10,
+            policy_steps: 10,
+            eta: 0.1,
+            q_lr: 1e-3,
+            policy_lr: 1e-3,
+            policy_step: PolicyStep::Softmax,
+            learner_fraction: 0.5,
+        }
+    }
+}
+
+/// SPOIL (offline; authors' "alg5").
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SpoilConfig {
+    /// Outer iterations; `None` = the env default (authors' `k_alg5`: 100, Pendulum 200).
+    pub iterations: Option<usize>,
+    /// Authors' code: 10.
+    pub q_steps: usize,
+    /// Authors' code: 10.
+    pub policy_steps: usize,
+    /// Authors' code: 0.1.
+    pub eta: f32,
+    /// Authors' code: 1e-3.
+    pub q_lr: f64,
+    /// Authors' code: 1e-3.
+    pub policy_lr: f64,
+    /// Authors' reported results: "sm".
+    pub policy_step: PolicyStep,
+}
+
+impl Default for SpoilConfig {
+    fn default() -> Self {
+        SpoilConfig {
+            iterations: None,
+            q_steps: 10,
+            policy_steps: 10,
+            eta: 0.1,
+            q_lr: 1e-3,
+            policy_lr: 1e-3,
+            policy_step: PolicyStep::Softmax,
+        }
+    }
+}
+
+/// Behavioural cloning (authors' "alg6").
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct BcConfig {
+    /// Full-batch Adam steps; `None` = env default (authors' `bc_steps`: 100, Pendulum 1500).
+    pub steps: Option<usize>,
+    /// Authors' code: `PI_LR = 1e-3`.
+    pub lr: f64,
+}
+
+impl Default for BcConfig {
+    fn default() -> Self {
+        BcConfig {
+            steps: None,
+            lr: 1e-3,
+        }
+    }
+}
+
+/// DAgger with a decaying expert mixture (authors' "alg7").
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DaggerConfig {
+    /// Adam steps per round; `None` = env default (authors' `dagger_pi_steps`: 10,
+    /// CartPole 20, Pendulum 50).
+    pub steps_per_round: Option<usize>,
+    /// Authors' code: 1e-3.
+    pub lr: f64,
+    /// Mixture decay: the expert acts w.p. (1 − alpha)^k in round k (authors' code: 0.1).
+    pub alpha: f64,
+}
+
+impl Default for DaggerConfig {
+    fn default() -> Self {
+        DaggerConfig {
+            steps_per_round: None,
+            lr: 1e-3,
+            alpha: 0.1,
+        }
+    }
+}
+
+/// Settings shared by all algorithms.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CommonConfig {
+    /// Greedy evaluation episodes per trained learner (authors' `N_EVAL_EPISODES = 10`).
+    pub eval_episodes: usize,
+    /// Hidden layers of both networks (authors' code: 2, tanh).
+    pub hidden_layers: usize,
+    /// Label every f-th state of an episode; `None` = env default (authors' runs: CartPole 25,
+    /// Acrobot 15, LunarLander 5, Pendulum 5).
+    pub subsample: Option<usize>,
+}
+
+impl Default for CommonConfig {
+    fn default() -> Self {
+        CommonConfig {
+            eval_episodes: 10,
+            hidden_layers: 2,
+            subsample: None,
+        }
+    }
+}
+
+/// All hyperparameters of one run.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct IlConfig {
+    pub common: CommonConfig,
+    pub ovi: OviConfig,
+    pub spoil: SpoilConfig,
+    pub bc: BcConfig,
+    pub dagger: DaggerConfig,
+}
+
+/// Per-environment facts of the paper's Gym protocol.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EnvDefaults {
+    pub id: &'static str,
+    /// Action bins for continuous envs (authors: Pendulum `linspace(−2, 2, 11)`).
+    pub discretize: Option<usize>,
+    /// Subsampling frequency f (authors' runs, see [`CommonConfig::subsample`]).
+    pub subsample: usize,
+    /// Zero point of the normalized return (paper, sec:more-gym).
+    pub r_bad: f64,
+    /// The paper's budgets N for fig:gym (authors' plotting scripts).
+    pub budgets: &'static [usize],
+    /// SPOIL iterations, BC steps, DAgger steps per round (authors' `env_configs.py`).
+    pub spoil_iterations: usize,
+    pub bc_steps: usize,
+    pub dagger_steps: usize,
+    /// The paper's expert return (used only to normalize reference tables).
+    pub paper_expert_return: f64,
+}
+
+impl EnvDefaults {
+    /// Largest paper budget: the offline dataset holds τ_E(N_max) steps.
+    pub fn n_max(&self) -> usize {
+        self.budgets.iter().copied().max().unwrap_or(1)
+    }
+}
+
+/// The four environments of fig:size_scaling / fig:gym.
+pub const PAPER_ENVS: [&str; 4] = ["CartPole-v1", "Acrobot-v1", "LunarLander-v3", "Pendulum-v1"];
+
+/// Defaults for a paper environment (`LunarLander-v2` is accepted as v3, as the authors ran it).
+pub fn env_defaults(id: &str) -> Option<EnvDefaults> {
+    let d = |id,
+             discretize,
+             subsample,
+             r_bad,
+             budgets,
+             spoil_iterations,
+             bc_steps,
+             dagger_steps,
+             paper_expert_return| EnvDefaults {
+        id,
+        discretize,
+        subsample,
+        r_bad,
+        budgets,
+        spoil_iterations,
+        bc_steps,
+        dagger_steps,
+        paper_expert_return,
+    };
+    Some(match id {
+        "CartPole-v1" => d(
+            "CartPole-v1",
+            None,
+            25,
+            8.0,
+            &[1, 2, 3, 5, 7, 10],
+            100,
+            100,
+            20,
+            500.0,
+        ),
+        "Acrobot-v1" => d(
+            "Acrobot-v1",
+            None,
+            15,
+            -500.0,
+            &[1, 2, 3, 5, 7, 10],
+            100,
+            100,
+            10,
+            -77.1,
+        ),
+        "LunarLander-v3" | "LunarLander-v2" => d(
+            "LunarLander-v3",
+            None,
+            5,
+            -600.0,
+            &[2, 3, 5, 10, 15],
+            100,
+            100,
+            10,
+            270.0,
+        ),
+        "Pendulum-v1" => d(
+            "Pendulum-v1",
+            Some(11),
+            5,
+            -1650.0,
+            &[1, 3, 5, 7, 10, 15],
+            200,
+            1500,
+            50,
+            -176.6,
+        ),
+        _ => return None,
+    })
+}

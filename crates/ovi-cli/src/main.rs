@@ -9,6 +9,7 @@ use std::io::IsTerminal;
 use std::path::PathBuf;
 
 mod env_cmd;
+mod il_cmd;
 
 #[derive(Parser)]
 #[command(
@@ -31,11 +32,18 @@ enum Command {
     /// Gymnasium-compatible environments: list, replay an action file, benchmark.
     #[command(subcommand)]
     Env(env_cmd::EnvCommand),
+    /// Train one imitation learner (ovi, spoil, bc, dagger) on a Gym env and print its record.
+    Run(il_cmd::RunArgs),
+    /// Run a sweep spec (TOML) in parallel, resumable; `ovi sweep slurm SPEC` prints a Slurm script.
+    Sweep(il_cmd::SweepArgs),
+    /// Aggregate a sweep directory: CSV/JSON, figures, markdown table (--compare CSV).
+    Report(il_cmd::ReportArgs),
 }
 
 #[derive(Args)]
 struct ReproduceArgs {
-    /// lower-bound (fig:exp1), dagger-vs-ovi (fig:section4_experiments), offline-scaling, or all.
+    /// lower-bound (fig:exp1), dagger-vs-ovi (fig:section4_experiments), offline-scaling, or all;
+    /// size-scaling (fig:size_scaling) or gym-grid (fig:gym).
     experiment: String,
     /// Base seed; every repetition derives its own stream from it.
     #[arg(long, default_value_t = 0)]
@@ -46,6 +54,18 @@ struct ReproduceArgs {
     /// Output directory (default: results/<experiment>).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// size-scaling / gym-grid: seeds per cell (default: quick; --full: the paper's 50).
+    #[arg(long)]
+    seeds: Option<usize>,
+    /// size-scaling / gym-grid: the paper's full settings (all four envs, 50 seeds).
+    #[arg(long)]
+    full: bool,
+    /// size-scaling / gym-grid: parallel runs (default: all cores).
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// size-scaling / gym-grid: expert files (repeatable; ovi expert or SB3 zip).
+    #[arg(long)]
+    expert: Vec<String>,
 }
 
 #[derive(Subcommand)]
@@ -122,6 +142,9 @@ fn emit(value: &serde_json::Value, out: Option<&PathBuf>) -> Result<()> {
 }
 
 fn reproduce(a: ReproduceArgs) -> Result<()> {
+    if il_cmd::is_gym_experiment(&a.experiment) {
+        return il_cmd::reproduce(&a.experiment, a.seeds, a.full, a.out, a.jobs, &a.expert);
+    }
     let which: Vec<Synthetic> = if a.experiment == "all" {
         Synthetic::ALL.to_vec()
     } else {
@@ -218,6 +241,9 @@ fn main() {
         Command::Reproduce(a) => reproduce(a),
         Command::Tabular(c) => tabular(c),
         Command::Env(c) => env_cmd::run(c),
+        Command::Run(a) => il_cmd::run(a),
+        Command::Sweep(a) => il_cmd::sweep(a),
+        Command::Report(a) => il_cmd::report(a),
     };
     if let Err(e) = r {
         eprintln!("error: {e:#}");

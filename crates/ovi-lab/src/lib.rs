@@ -10,6 +10,10 @@
 //!
 //! This is the only library crate that touches the file system.
 
+pub mod il_expert;
+pub mod il_report;
+pub mod il_spec;
+pub mod il_sweep;
 pub mod io;
 pub mod plot;
 pub mod stats;

@@ -1,0 +1,255 @@
+//! `ovi run | sweep | report` and the Gym reproductions (`size-scaling`, `gym-grid`).
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use ovi_il::{Algo, EnvContext, IlConfig, RunSpec};
+use ovi_lab::il_expert::{default_expert, load_expert, ExpertAdapter};
+use ovi_lab::il_spec::{preset, SweepSpec};
+use ovi_lab::il_sweep::{default_jobs, parse_shard, run_sweep, slurm_script, SweepOptions};
+use std::collections::BTreeMap;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+
+#[derive(Args)]
+pub struct RunArgs {
+    /// Gymnasium id: CartPole-v1, Acrobot-v1, LunarLander-v3, Pendulum-v1.
+    #[arg(long)]
+    env: String,
+    /// ovi, spoil, bc or dagger.
+    #[arg(long)]
+    algo: String,
+    /// Hidden units per layer of the learner.
+    #[arg(long, default_value_t = 64)]
+    width: usize,
+    /// N: expert trajectories (bc, spoil) or labelled rounds (ovi, dagger).
+    #[arg(long = "n-traj", default_value_t = 10)]
+    n_traj: usize,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Expert: an ovi expert file or an SB3 zip (ENV=FILE if the name does not tell the env).
+    #[arg(long)]
+    expert: Option<String>,
+    /// Hyperparameters as TOML tables ([common], [ovi], [spoil], [bc], [dagger]).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Print the record as one JSON line (default: a readable summary).
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args)]
+pub struct SweepArgs {
+    /// SPEC.toml, or `slurm` followed by SPEC.toml to print a Slurm array script.
+    first: String,
+    second: Option<PathBuf>,
+    #[arg(long)]
+    out: PathBuf,
+    /// Parallel runs (default: all cores; each run is single-threaded).
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Run only shard i of n (0 ≤ i < n).
+    #[arg(long)]
+    shard: Option<String>,
+    /// Experts (repeatable): ovi expert files or SB3 zips, each for the env it was made for.
+    #[arg(long)]
+    expert: Vec<String>,
+    /// slurm: number of array tasks.
+    #[arg(long, default_value_t = 10)]
+    shards: usize,
+    /// slurm: CPUs per task.
+    #[arg(long, default_value_t = 2)]
+    cpus: usize,
+    /// slurm: time limit per task.
+    #[arg(long, default_value = "02:00:00")]
+    time: String,
+}
+
+#[derive(Args)]
+pub struct ReportArgs {
+    dir: PathBuf,
+    /// A reference table in the schema of paper-normalized-returns.csv.
+    #[arg(long)]
+    compare: Option<PathBuf>,
+}
+
+fn experts_by_env(args: &[String]) -> Result<BTreeMap<String, ovi_expert::Expert>> {
+    let mut m = BTreeMap::new();
+    for a in args {
+        let (env, e) = load_expert(a)?;
+        m.insert(env, e);
+    }
+    Ok(m)
+}
+
+fn config_from(path: Option<&Path>) -> Result<IlConfig> {
+    let Some(p) = path else {
+        return Ok(IlConfig::default());
+    };
+    let text = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
+    toml_config(&text).with_context(|| format!("{}", p.display()))
+}
+
+fn toml_config(text: &str) -> Result<IlConfig> {
+    // Reuse the sweep spec's validation by embedding the tables in a one-run spec.
+    let spec = format!("name = \"run\"\nenvs = [\"CartPole-v1\"]\nalgos = [\"ovi\"]\nwidths = [1]\nn_traj = [1]\nseeds = [0]\n{text}");
+    Ok(SweepSpec::from_toml(&spec, "config")?.config())
+}
+
+pub fn run(a: RunArgs) -> Result<()> {
+    let algo = Algo::parse(&a.algo)
+        .with_context(|| format!("--algo {:?}: choose ovi, spoil, bc or dagger", a.algo))?;
+    let d = ovi_il::env_defaults(&a.env).with_context(|| {
+        format!(
+            "--env {:?}: choose one of {}",
+            a.env,
+            ovi_il::PAPER_ENVS.join(", ")
+        )
+    })?;
+    if a.width == 0 {
+        bail!("--width: must be ≥ 1");
+    }
+    if a.n_traj == 0 {
+        bail!("--n-traj: must be ≥ 1");
+    }
+    let cfg = config_from(a.config.as_deref())?;
+    let expert = match &a.expert {
+        Some(f) => {
+            let (env, e) = load_expert(f)?;
+            if env != d.id {
+                bail!("--expert is for {env}, not {}", d.id);
+            }
+            e
+        }
+        None => default_expert(d.id)?,
+    };
+    let oracle = ExpertAdapter(expert);
+    let t = std::time::Instant::now();
+    let ctx = EnvContext::build(d.id, &oracle, cfg.common.subsample, Some(a.n_traj))?;
+    let spec = RunSpec {
+        algo,
+        width: a.width,
+        n_traj: a.n_traj,
+        seed: a.seed,
+    };
+    let o = ovi_il::run(&ctx, &oracle, &spec, &cfg)?;
+    let rec = serde_json::json!({
+        "env": d.id, "algo": algo.name(), "width": a.width, "n_traj": a.n_traj, "seed": a.seed,
+        "return": o.ret, "normalized": o.normalized, "expert_return": ctx.expert_return,
+        "tau_e": ctx.tau_e(a.n_traj), "expert_queries": o.expert_queries,
+        "offline_samples": o.offline_samples, "env_steps": o.env_steps,
+        "dataset_size": o.dataset_size, "eval_returns": o.eval_returns,
+        "wall_s": t.elapsed().as_secs_f64(),
+    });
+    if a.json {
+        println!("{rec}");
+    } else {
+        println!(
+            "{} {} width {} N {} seed {}: return {:.1} (normalized {:.3}; expert {:.1}), {} expert queries, {} offline samples, {} env steps, {:.2} s",
+            algo.paper_name(), d.id, a.width, a.n_traj, a.seed, o.ret, o.normalized, ctx.expert_return,
+            o.expert_queries, o.offline_samples, o.env_steps, t.elapsed().as_secs_f64()
+        );
+    }
+    Ok(())
+}
+
+pub fn sweep(a: SweepArgs) -> Result<()> {
+    if a.first == "slurm" {
+        let spec = a
+            .second
+            .context("usage: ovi sweep slurm SPEC.toml --out DIR [--shards N]")?;
+        SweepSpec::load(&spec)?;
+        if a.shards == 0 {
+            bail!("--shards: must be ≥ 1");
+        }
+        print!(
+            "{}",
+            slurm_script(&spec, &a.out, a.shards, a.cpus, &a.time, "ovi")
+        );
+        return Ok(());
+    }
+    let spec = SweepSpec::load(Path::new(&a.first))?;
+    let opts = SweepOptions {
+        jobs: a.jobs.unwrap_or_else(default_jobs),
+        shard: a.shard.as_deref().map(parse_shard).transpose()?,
+        progress: std::io::stderr().is_terminal(),
+        experts: experts_by_env(&a.expert)?,
+    };
+    let t = std::time::Instant::now();
+    let s = run_sweep(&[spec], &a.out, &opts)?;
+    eprintln!(
+        "{}: {} planned, {} already done, {} ran in {:.1} s → {}",
+        a.first,
+        s.planned,
+        s.skipped,
+        s.ran,
+        t.elapsed().as_secs_f64(),
+        s.records_path.display()
+    );
+    Ok(())
+}
+
+pub fn report(a: ReportArgs) -> Result<()> {
+    let (md, files) = ovi_lab::il_report::report(&a.dir, a.compare.as_deref())?;
+    print!("{md}");
+    for f in files {
+        eprintln!("  wrote {}", f.display());
+    }
+    Ok(())
+}
+
+/// `ovi reproduce size-scaling|gym-grid`.
+pub fn is_gym_experiment(name: &str) -> bool {
+    ovi_lab::il_spec::PRESETS.contains(&name)
+}
+
+pub fn reproduce(
+    name: &str,
+    seeds: Option<usize>,
+    full: bool,
+    out: Option<PathBuf>,
+    jobs: Option<usize>,
+    experts: &[String],
+) -> Result<()> {
+    let mut specs = preset(name, seeds, full)?;
+    let experts = experts_by_env(experts)?;
+    // Quick runs skip envs without an available expert (with a note); --full insists.
+    for s in &mut specs {
+        let mut keep = Vec::new();
+        for e in &s.envs {
+            if experts.contains_key(e.as_str()) || default_expert(e).is_ok() {
+                keep.push(e.clone());
+            } else if full {
+                bail!("no expert for {e}: pass --expert FILE");
+            } else {
+                eprintln!("note: skipping {e}: no expert available (pass --expert FILE)");
+            }
+        }
+        s.envs = keep;
+    }
+    specs.retain(|s| !s.envs.is_empty());
+    if specs.is_empty() {
+        bail!("no environment has an expert; pass --expert FILE");
+    }
+    let out = out.unwrap_or_else(|| PathBuf::from("results").join(name));
+    let opts = SweepOptions {
+        jobs: jobs.unwrap_or_else(default_jobs),
+        shard: None,
+        progress: std::io::stderr().is_terminal(),
+        experts,
+    };
+    let t = std::time::Instant::now();
+    let s = run_sweep(&specs, &out, &opts)?;
+    eprintln!(
+        "{name}: {} runs ({} already done) in {:.1} s",
+        s.planned,
+        s.skipped,
+        t.elapsed().as_secs_f64()
+    );
+    let reference = Path::new("../shared/reference/paper-normalized-returns.csv");
+    let (md, files) = ovi_lab::il_report::report(&out, reference.exists().then_some(reference))?;
+    print!("{md}");
+    for f in files {
+        eprintln!("  wrote {}", f.display());
+    }
+    Ok(())
+}

@@ -1,0 +1,101 @@
+//! Experts for the imitation-learning runs: [`ovi_expert::Expert`] (ovi expert files, SB3
+//! zips converted on load, shipped experts) as an [`ovi_il::ExpertOracle`].
+
+use crate::LabError;
+use ovi_expert::Expert;
+use ovi_il::ExpertOracle;
+use std::path::{Path, PathBuf};
+
+/// An [`Expert`] seen through the learners' oracle trait.
+pub struct ExpertAdapter(pub Expert);
+
+impl ExpertOracle for ExpertAdapter {
+    fn n_actions(&self) -> usize {
+        self.0.n_actions()
+    }
+    fn action_probs(&self, obs: &[f32], out: &mut [f32]) {
+        self.0.action_probs(obs, out)
+    }
+    fn greedy_action(&self, obs: &[f32]) -> usize {
+        self.0.greedy_action(obs)
+    }
+    fn action_probs_batch(&self, obs: &[f32], n: usize, out: &mut [f32]) {
+        self.0.action_probs_batch(obs, n, out)
+    }
+    fn greedy_actions_batch(&self, obs: &[f32], n: usize, out: &mut [usize]) {
+        self.0.greedy_actions_batch(obs, n, out)
+    }
+}
+
+/// The env an SB3 zip was made for, from its file name (`ppo_CartPole_v1.zip`).
+fn env_from_file_name(path: &Path) -> Option<&'static str> {
+    let name = path.file_name()?.to_string_lossy().to_lowercase();
+    ovi_il::PAPER_ENVS.into_iter().find(|id| {
+        let stem = id.split('-').next().unwrap_or(id).to_lowercase();
+        name.contains(&stem)
+    })
+}
+
+/// Loads `FILE` or `ENV=FILE`: an ovi expert file, or an SB3 zip (env from `ENV=` or the
+/// file name). Returns the canonical env id and the expert.
+pub fn load_expert(arg: &str) -> Result<(String, Expert), LabError> {
+    let (env, path) = match arg.split_once('=') {
+        Some((e, p)) if ovi_il::env_defaults(e).is_some() => (Some(e.to_string()), PathBuf::from(p)),
+        _ => (None, PathBuf::from(arg)),
+    };
+    let err = |m: String| LabError::Invalid(format!("expert {}: {m}", path.display()));
+    let is_zip = std::fs::read(&path)
+        .map_err(|e| LabError::Io {
+            path: path.display().to_string(),
+            source: e,
+        })?
+        .starts_with(b"PK");
+    let expert = if is_zip {
+        let m = ovi_sb3::load_sb3_zip(&path).map_err(|e| err(e.to_string()))?;
+        let id = env
+            .clone()
+            .or_else(|| env_from_file_name(&path).map(str::to_string))
+            .ok_or_else(|| err("cannot tell the environment of an SB3 zip; pass ENV=FILE".into()))?;
+        let d = ovi_il::env_defaults(&id).ok_or_else(|| err(format!("unknown env {id}")))?;
+        Expert::from_sb3(&m, d.id, d.discretize).map_err(|e| err(e.to_string()))?
+    } else {
+        Expert::load(&path).map_err(|e| err(e.to_string()))?
+    };
+    let id = ovi_il::env_defaults(&expert.env_id)
+        .map(|d| d.id.to_string())
+        .unwrap_or(expert.env_id.clone());
+    if let Some(e) = env {
+        let want = ovi_il::env_defaults(&e).map(|d| d.id.to_string()).unwrap_or(e);
+        if want != id {
+            return Err(err(format!("is an expert for {id}, not {want}")));
+        }
+    }
+    Ok((id, expert))
+}
+
+/// The default expert for `env_id`: the shipped one, else the paper's SB3 expert in
+/// `../shared/reference/experts/` (CartPole, Acrobot) when present.
+pub fn default_expert(env_id: &str) -> Result<Expert, LabError> {
+    match Expert::shipped(env_id) {
+        Ok(e) => Ok(e),
+        Err(shipped_err) => {
+            let file = match env_id {
+                "CartPole-v1" => "ppo_CartPole_v1.zip",
+                "Acrobot-v1" => "ppo_Acrobot_v1.zip",
+                _ => {
+                    return Err(LabError::Invalid(format!(
+                        "no expert for {env_id}: {shipped_err}; pass --expert FILE"
+                    )))
+                }
+            };
+            let p = Path::new("../shared/reference/experts").join(file);
+            if p.exists() {
+                Ok(load_expert(&p.display().to_string())?.1)
+            } else {
+                Err(LabError::Invalid(format!(
+                    "no expert for {env_id}: {shipped_err}; pass --expert FILE"
+                )))
+            }
+        }
+    }
+}

@@ -287,3 +287,50 @@ pub fn preset(name: &str, seeds: Option<usize>, full: bool) -> Result<Vec<SweepS
         ))),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const BASE: &str = "name = \"t\"\nenvs = [\"CartPole-v1\"]\nalgos = [\"ovi\", \"bc\"]\nwidths = [4]\nn_traj = [1, 2]\nseeds = [0, 1]\n";
+
+    #[test]
+    fn parses_overrides_and_plans_the_grid() {
+        let s = SweepSpec::from_toml(
+            &format!("{BASE}[ovi]\ninner_iterations = 7\npolicy_step = \"mirror-ascent\"\n"),
+            "t",
+        )
+        .unwrap();
+        assert_eq!(s.ovi.inner_iterations, 7);
+        assert_eq!(s.ovi.policy_step, ovi_il::PolicyStep::MirrorAscent);
+        assert_eq!(s.ovi.q_steps, 10);
+        assert_eq!(s.plan().len(), 2 * 2 * 2);
+    }
+
+    #[test]
+    fn refuses_bad_fields_naming_them() {
+        for (text, field) in [
+            (BASE.replace("CartPole-v1", "Nope-v0"), "envs"),
+            (BASE.replace("\"bc\"", "\"gail\""), "algos"),
+            (BASE.replace("[4]", "[0]"), "widths"),
+            (BASE.replace("[1, 2]", "[0]"), "n_traj"),
+            (BASE.replace("seeds = [0, 1]", "seeds = []"), "seeds"),
+            (format!("{BASE}[bc]\nstep = 3\n"), "step"),
+            (format!("{BASE}extra = true\n"), "extra"),
+            (format!("{BASE}[ovi]\nq_lr = -1.0\n"), "ovi.q_lr"),
+        ] {
+            let e = SweepSpec::from_toml(&text, "t").unwrap_err().to_string();
+            assert!(e.contains(field), "{field}: {e}");
+        }
+    }
+
+    #[test]
+    fn presets_cover_the_paper() {
+        let s = preset("size-scaling", None, true).unwrap();
+        assert_eq!(s[0].plan().len(), 4 * 4 * 5 * 50);
+        let g = preset("gym-grid", Some(50), false).unwrap();
+        let total: usize = g.iter().map(|s| s.plan().len()).sum();
+        assert_eq!(total, 4 * 5 * 50 * (6 + 6 + 5 + 6));
+        assert!(preset("nope", None, false).is_err());
+    }
+}

@@ -331,3 +331,70 @@ set -euo pipefail\n\
         out = out.display(),
     )
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rec(seed: u64) -> Record {
+        Record {
+            env: "CartPole-v1".into(),
+            algo: "bc".into(),
+            width: 4,
+            n_traj: 1,
+            seed,
+            ret: 10.0,
+            normalized: 0.1,
+            expert_return: 500.0,
+            tau_e: 500,
+            expert_queries: 0,
+            offline_samples: 20,
+            env_steps: 0,
+            dataset_size: 20,
+            eval_returns: vec![10.0],
+            wall_s: 0.5,
+        }
+    }
+
+    #[test]
+    fn torn_last_line_is_dropped_and_truncated() {
+        let t = tempfile::tempdir().unwrap();
+        let p = t.path().join("runs.jsonl");
+        let good: String = [rec(0), rec(1)]
+            .iter()
+            .map(|r| serde_json::to_string(r).unwrap() + "\n")
+            .collect();
+        let torn = serde_json::to_string(&rec(2)).unwrap();
+        std::fs::write(&p, format!("{good}{}", &torn[..torn.len() / 2])).unwrap();
+        let rs = read_records(&p).unwrap();
+        assert_eq!(rs, vec![rec(0), rec(1)]);
+        assert_eq!(std::fs::read_to_string(&p).unwrap(), good);
+        // A clean file reads back unchanged.
+        assert_eq!(read_records(&p).unwrap().len(), 2);
+    }
+
+    #[test]
+    fn a_bad_middle_line_is_an_error_naming_it() {
+        let t = tempfile::tempdir().unwrap();
+        let p = t.path().join("runs.jsonl");
+        let line = serde_json::to_string(&rec(0)).unwrap();
+        std::fs::write(&p, format!("{line}\ngarbage\n{line}\n")).unwrap();
+        let e = read_records(&p).unwrap_err().to_string();
+        assert!(e.contains("line 2"), "{e}");
+    }
+
+    #[test]
+    fn shards_parse() {
+        assert_eq!(parse_shard("1/4").unwrap(), (1, 4));
+        assert!(parse_shard("4/4").is_err());
+        assert!(parse_shard("0/0").is_err());
+        assert!(parse_shard("x").is_err());
+    }
+
+    #[test]
+    fn slurm_script_uses_shards() {
+        let s = slurm_script(Path::new("spec.toml"), Path::new("out"), 8, 2, "01:00:00", "ovi");
+        assert!(s.contains("--array=0-7"));
+        assert!(s.contains("--shard $SLURM_ARRAY_TASK_ID/8"));
+    }
+}

@@ -1,0 +1,160 @@
+//! Sweep guarantees through the built `ovi` binary: records independent of --jobs, and a
+//! SIGKILLed sweep that resumes to exactly the records of an uninterrupted one. Uses a
+//! hand-made linear CartPole expert (push towards the pole's lean), so no reference files
+//! are needed.
+
+use ovi_expert::{Expert, ExpertKind};
+use ovi_nn::{Activation, Mlp};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+fn write_expert(dir: &Path) -> PathBuf {
+    let mut m = Mlp::zeros(&[4, 2], Activation::Tanh).unwrap();
+    // logit(right) − logit(left) = 10·(θ + θ̇): a classic stabilizing rule.
+    m.weight_mut(0)
+        .copy_from_slice(&[0.0, 0.0, -5.0, -5.0, 0.0, 0.0, 5.0, 5.0]);
+    let e = Expert::new(ExpertKind::Ppo, "CartPole-v1", None, m, None, BTreeMap::new()).unwrap();
+    let p = dir.join("linear_cartpole.safetensors");
+    e.save(&p).unwrap();
+    p
+}
+
+fn write_spec(dir: &Path, expert: &Path, inner: usize, seeds: usize) -> PathBuf {
+    let seeds: Vec<String> = (0..seeds).map(|s| s.to_string()).collect();
+    let spec = format!(
+        "name = \"t\"\nenvs = [\"CartPole-v1\"]\nalgos = [\"ovi\", \"spoil\", \"bc\", \"dagger\"]\nwidths = [4, 8]\nn_traj = [1, 2]\nseeds = [{}]\n[ovi]\ninner_iterations = {inner}\n[spoil]\niterations = 10\n[common]\neval_episodes = 2\n[experts]\n\"CartPole-v1\" = \"{}\"\n",
+        seeds.join(", "),
+        expert.display()
+    );
+    let p = dir.join("spec.toml");
+    std::fs::write(&p, spec).unwrap();
+    p
+}
+
+/// Record lines without `wall_s`, sorted (parallel runs finish in any order).
+fn records(dir: &Path) -> Vec<String> {
+    let text = std::fs::read_to_string(dir.join("runs.jsonl")).unwrap();
+    let mut v: Vec<String> = text
+        .lines()
+        .map(|l| {
+            let i = l.find(",\"wall_s\"").expect("wall_s is the last field");
+            l[..i].to_string()
+        })
+        .collect();
+    v.sort();
+    v
+}
+
+fn sweep(spec: &Path, out: &Path, jobs: usize) {
+    let s = Command::new(env!("CARGO_BIN_EXE_ovi"))
+        .args([
+            "sweep",
+            spec.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--jobs",
+            &jobs.to_string(),
+        ])
+        .output()
+        .unwrap();
+    assert!(s.status.success(), "{}", String::from_utf8_lossy(&s.stderr));
+}
+
+#[test]
+fn records_do_not_depend_on_jobs() {
+    let t = tempfile::tempdir().unwrap();
+    let spec = write_spec(t.path(), &write_expert(t.path()), 3, 2);
+    sweep(&spec, &t.path().join("j1"), 1);
+    sweep(&spec, &t.path().join("j2"), 2);
+    let (a, b) = (records(&t.path().join("j1")), records(&t.path().join("j2")));
+    assert_eq!(a.len(), 4 * 2 * 2 * 2);
+    assert_eq!(a, b);
+    // A second invocation finds everything done and appends nothing.
+    sweep(&spec, &t.path().join("j1"), 2);
+    assert_eq!(records(&t.path().join("j1")).len(), 32);
+}
+
+#[test]
+fn sigkill_then_resume_gives_the_uninterrupted_records() {
+    let t = tempfile::tempdir().unwrap();
+    let spec = write_spec(t.path(), &write_expert(t.path()), 30, 4);
+    let full = t.path().join("full");
+    sweep(&spec, &full, 2);
+    let want = records(&full);
+    assert_eq!(want.len(), 64);
+
+    let cut = t.path().join("cut");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_ovi"))
+        .args([
+            "sweep",
+            spec.to_str().unwrap(),
+            "--out",
+            cut.to_str().unwrap(),
+            "--jobs",
+            "2",
+        ])
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    let mut killed_at = None;
+    loop {
+        let n = std::fs::read_to_string(cut.join("runs.jsonl"))
+            .map(|s| s.lines().count())
+            .unwrap_or(0);
+        if n >= 5 {
+            child.kill().unwrap(); // SIGKILL on Unix
+            killed_at = Some(n);
+            break;
+        }
+        if child.try_wait().unwrap().is_some() || start.elapsed() > Duration::from_secs(120) {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    let _ = child.wait();
+    let partial = std::fs::read_to_string(cut.join("runs.jsonl"))
+        .unwrap_or_default()
+        .lines()
+        .count();
+    eprintln!(
+        "killed at {killed_at:?}; {partial} of {} records on disk",
+        want.len()
+    );
+    assert!(
+        killed_at.is_some() && partial < want.len(),
+        "the sweep finished before it could be killed"
+    );
+    sweep(&spec, &cut, 2);
+    assert_eq!(records(&cut), want);
+}
+
+#[test]
+fn bad_specs_are_refused_before_any_run() {
+    let t = tempfile::tempdir().unwrap();
+    let base = "name = \"t\"\nenvs = [\"CartPole-v1\"]\nalgos = [\"ovi\"]\nwidths = [4]\nn_traj = [1]\nseeds = [0]\n";
+    for (edit, field) in [
+        (base.replace("CartPole-v1", "Nope-v0"), "envs"),
+        (base.replace("\"ovi\"", "\"gail\""), "algos"),
+        (base.replace("[4]", "[0]"), "widths"),
+        (base.replace("n_traj = [1]", "n_traj = [0]"), "n_traj"),
+        (format!("{base}[ovi]\ninner_iteration = 3\n"), "inner_iteration"),
+        (format!("{base}colour = 1\n"), "colour"),
+    ] {
+        let p = t.path().join("bad.toml");
+        std::fs::write(&p, &edit).unwrap();
+        let out = t.path().join("out");
+        let s = Command::new(env!("CARGO_BIN_EXE_ovi"))
+            .args(["sweep", p.to_str().unwrap(), "--out", out.to_str().unwrap()])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&s.stderr);
+        assert!(!s.status.success());
+        assert!(err.contains(field), "error for `{field}` does not name it: {err}");
+        assert!(
+            !out.join("runs.jsonl").exists(),
+            "a run started despite the bad spec"
+        );
+    }
+}

@@ -190,7 +190,7 @@ impl EnvContext {
         let mut t = 0usize;
         for _ in 0..steps {
             let a = sample_expert(expert, &obs, &mut probs, &mut rng);
-            if t % subsample == 0 {
+            if t.is_multiple_of(subsample) {
                 offline.push(&obs, a);
             }
             let o = env.step_into(&Action::Discrete(a), &mut obs)?;
@@ -430,7 +430,7 @@ impl Collector<'_> {
         let mut t = 0usize;
         for _ in 0..n_steps {
             let mut label = None;
-            if t % self.f == 0 {
+            if t.is_multiple_of(self.f) {
                 let a = sample_expert(self.expert, &self.obs, &mut self.probs, &mut self.rng);
                 out.push(&self.obs, a);
                 self.queries += 1;

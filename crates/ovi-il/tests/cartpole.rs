@@ -15,7 +15,10 @@ fn context_matches_the_authors_protocol() {
     // τ_E(10) = 5000 steps, every 25th state of each episode: 20 per full episode, a few
     // more when the stochastic expert drops the pole early; N = 3 uses the first ~30%.
     assert!((200..=215).contains(&ctx.offline.len()), "{}", ctx.offline.len());
-    assert_eq!(ctx.offline_prefix(3).len(), (ctx.offline.len() as f64 * 0.3).round() as usize);
+    assert_eq!(
+        ctx.offline_prefix(3).len(),
+        (ctx.offline.len() as f64 * 0.3).round() as usize
+    );
     assert_eq!(ctx.offline_prefix(3).actions, ctx.offline.actions[..60]);
 }
 

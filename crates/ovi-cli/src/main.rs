@@ -10,6 +10,7 @@ use std::path::PathBuf;
 
 mod env_cmd;
 mod il_cmd;
+mod expert_cmd;
 
 #[derive(Parser)]
 #[command(
@@ -38,6 +39,9 @@ enum Command {
     Sweep(il_cmd::SweepArgs),
     /// Aggregate a sweep directory: CSV/JSON, figures, markdown table (--compare CSV).
     Report(il_cmd::ReportArgs),
+    /// Expert policies: train (PPO/DQN), evaluate, import from Stable-Baselines3.
+    #[command(subcommand)]
+    Expert(expert_cmd::ExpertCommand),
 }
 
 #[derive(Args)]
@@ -244,6 +248,7 @@ fn main() {
         Command::Run(a) => il_cmd::run(a),
         Command::Sweep(a) => il_cmd::sweep(a),
         Command::Report(a) => il_cmd::report(a),
+        Command::Expert(c) => expert_cmd::run(c),
     };
     if let Err(e) = r {
         eprintln!("error: {e:#}");

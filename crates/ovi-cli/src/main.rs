@@ -9,8 +9,8 @@ use std::io::IsTerminal;
 use std::path::PathBuf;
 
 mod env_cmd;
-mod il_cmd;
 mod expert_cmd;
+mod il_cmd;
 
 #[derive(Parser)]
 #[command(

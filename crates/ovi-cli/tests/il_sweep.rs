@@ -74,6 +74,60 @@ fn records_do_not_depend_on_jobs() {
     // A second invocation finds everything done and appends nothing.
     sweep(&spec, &t.path().join("j1"), 2);
     assert_eq!(records(&t.path().join("j1")).len(), 32);
+
+    // `ovi report` aggregates, compares against a reference table and draws the figures.
+    let j1 = t.path().join("j1");
+    let reference = t.path().join("ref.csv");
+    std::fs::write(
+        &reference,
+        "env,algorithm,width,n_trajectories,seeds,mean_return,normalized_mean,normalized_sem\nCartPole-v1,OVI,4,2,50,500,1.0,0.0\n",
+    )
+    .unwrap();
+    let s = Command::new(env!("CARGO_BIN_EXE_ovi"))
+        .args([
+            "report",
+            j1.to_str().unwrap(),
+            "--compare",
+            reference.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(s.status.success(), "{}", String::from_utf8_lossy(&s.stderr));
+    let md = String::from_utf8_lossy(&s.stdout);
+    assert!(md.contains("| CartPole-v1 | OVI | 4 | 2 | 2 |"), "{md}");
+    assert!(md.contains("1.000 ± 0.000 (n=50)"), "{md}");
+    let csv = std::fs::read_to_string(j1.join("report.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 4 * 2 * 2);
+    for f in [
+        "report.json",
+        "report.md",
+        "gym_CartPole_v1_w4.png",
+        "gym_CartPole_v1_w8.svg",
+    ] {
+        assert!(j1.join(f).exists(), "{f} missing");
+    }
+}
+
+#[test]
+fn slurm_script_is_generated_for_a_valid_spec() {
+    let t = tempfile::tempdir().unwrap();
+    let spec = write_spec(t.path(), &write_expert(t.path()), 3, 2);
+    let s = Command::new(env!("CARGO_BIN_EXE_ovi"))
+        .args([
+            "sweep",
+            "slurm",
+            spec.to_str().unwrap(),
+            "--out",
+            "out",
+            "--shards",
+            "4",
+        ])
+        .output()
+        .unwrap();
+    assert!(s.status.success(), "{}", String::from_utf8_lossy(&s.stderr));
+    let script = String::from_utf8_lossy(&s.stdout);
+    assert!(script.contains("#SBATCH --array=0-3"));
+    assert!(script.contains("--shard $SLURM_ARRAY_TASK_ID/4"));
 }
 
 #[test]

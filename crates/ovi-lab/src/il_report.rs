@@ -147,7 +147,8 @@ pub fn read_reference(path: &Path) -> Result<Vec<CellRow>, LabError> {
         let get = |c: usize| f.get(c).copied().ok_or_else(|| bad(c));
         let num = |c: usize| get(c)?.parse::<f64>().map_err(|_| bad(c));
         let int = |c: usize| get(c)?.parse::<usize>().map_err(|_| bad(c));
-        let env = get(ce)?.to_string();
+        // "Pendulum-v1 (11 bins)" → "Pendulum-v1"; LunarLander-v2 → v3 below.
+        let env = get(ce)?.split(" (").next().unwrap_or("").to_string();
         rows.push(CellRow {
             env: ovi_il::env_defaults(&env)
                 .map(|d| d.id.to_string())

@@ -243,14 +243,15 @@ pub const PRESETS: [&str; 2] = ["size-scaling", "gym-grid"];
 
 /// `size-scaling` (fig:size_scaling: N = 10, widths 2..64, four envs, four algorithms) or
 /// `gym-grid` (fig:gym: every paper budget N per env). `full` = the paper's 50 seeds;
-/// otherwise `seeds` seeds (default 2 for size-scaling, 1 for gym-grid).
+/// otherwise `seeds` seeds (default 8 for size-scaling — about 6 minutes on 2 cores — and 1
+/// for gym-grid).
 pub fn preset(name: &str, seeds: Option<usize>, full: bool) -> Result<Vec<SweepSpec>, LabError> {
     let k = seeds.unwrap_or(if full {
         50
     } else if name == "gym-grid" {
         1
     } else {
-        2
+        8
     });
     let base = |name: &str, envs: &[&str], n_traj: Vec<usize>| SweepSpec {
         name: name.to_string(),

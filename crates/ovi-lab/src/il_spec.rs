@@ -243,13 +243,13 @@ pub const PRESETS: [&str; 2] = ["size-scaling", "gym-grid"];
 
 /// `size-scaling` (fig:size_scaling: N = 10, widths 2..64, four envs, four algorithms) or
 /// `gym-grid` (fig:gym: every paper budget N per env). `full` = the paper's 50 seeds;
-/// otherwise `seeds` seeds (default 8 for size-scaling — about 6 minutes on 2 cores — and 1
-/// for gym-grid).
+/// otherwise `seeds` seeds (default 8 for size-scaling, measured 223 s on 2 cores, and 5 for
+/// gym-grid, whose 460 runs per seed took 69 s).
 pub fn preset(name: &str, seeds: Option<usize>, full: bool) -> Result<Vec<SweepSpec>, LabError> {
     let k = seeds.unwrap_or(if full {
         50
     } else if name == "gym-grid" {
-        1
+        5
     } else {
         8
     });

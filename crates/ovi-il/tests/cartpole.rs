@@ -65,6 +65,9 @@ fn all_four_learners_run_and_account_for_their_budget() {
 /// The paper's headline cell: OVI at the expert's width with N = 10 on CartPole. The
 /// authors' 51 seeds average 0.9998 normalized (SEM 0.0002), so a mean over 3 seeds below
 /// 0.9 would be far outside their spread. Opt-in: ~10 s per seed in the test profile.
+///
+/// KNOWN TO FAIL today: seeds 0 and 1 reach 1.0, seed 2 collapses to 0.21 (mean 0.735); it is
+/// skipped by `.ci/run` until the cause is found (issue 5's notes).
 #[test]
 #[ignore]
 fn ovi_width64_n10_reaches_the_expert() {

@@ -4,7 +4,7 @@
 //! figures (PNG + SVG), and returns a markdown table — beside a reference table if given.
 
 use crate::il_sweep::{read_records, Key, Record};
-use crate::plot::{self, Figure, Series};
+use crate::plot::{self, Figure, LineStyle, Series};
 use crate::stats::mean_sem;
 use crate::LabError;
 use serde::{Deserialize, Serialize};
@@ -286,7 +286,11 @@ pub fn figures(
                 algo.to_string()
             },
             points: pts,
-            dashed,
+            style: if dashed {
+                LineStyle::Dashed
+            } else {
+                LineStyle::Solid
+            },
             color: algo_color(algo),
         }
     };

@@ -296,20 +296,20 @@ pub fn figures(
     };
     for env in &envs {
         let tag = env.replace('-', "_");
-        if rows.iter().any(|r| &r.env == env && r.n_trajectories == 10) {
+        // Our curve and, when given, the reference's, per algorithm; empty curves dropped.
+        let collect = |by_width: bool, fixed: usize| -> Vec<Series> {
             let mut series = Vec::new();
             for a in algos {
-                let s = series_of(rows, env, a, true, 10, false);
-                if !s.points.is_empty() {
-                    series.push(s);
-                }
+                series.push(series_of(rows, env, a, by_width, fixed, false));
                 if let Some(p) = reference {
-                    let s = series_of(p, env, a, true, 10, true);
-                    if !s.points.is_empty() {
-                        series.push(s);
-                    }
+                    series.push(series_of(p, env, a, by_width, fixed, true));
                 }
             }
+            series.retain(|s| !s.points.is_empty());
+            series
+        };
+        if rows.iter().any(|r| &r.env == env && r.n_trajectories == 10) {
+            let series = collect(true, 10);
             let fig = Figure {
                 title: format!("{env}: N = 10"),
                 x_label: "learner width (units per layer)".into(),
@@ -333,19 +333,7 @@ pub fn figures(
             if ns.len() < 2 {
                 continue;
             }
-            let mut series = Vec::new();
-            for a in algos {
-                let s = series_of(rows, env, a, false, w, false);
-                if !s.points.is_empty() {
-                    series.push(s);
-                }
-                if let Some(p) = reference {
-                    let s = series_of(p, env, a, false, w, true);
-                    if !s.points.is_empty() {
-                        series.push(s);
-                    }
-                }
-            }
+            let series = collect(false, w);
             let fig = Figure {
                 title: format!("{env}: width {w}"),
                 x_label: "N (expert trajectories / labelled rounds)".into(),

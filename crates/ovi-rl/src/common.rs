@@ -8,6 +8,26 @@ use indicatif::{ProgressBar, ProgressStyle};
 use rand_chacha::ChaCha8Rng;
 use rand_core::{Rng, SeedableRng};
 
+/// `num_envs` copies of `env_id` and their number of discrete actions; a continuous action
+/// space is refused with a hint (`algo` names the trainer in the message).
+pub(crate) fn discrete_vec_env(
+    env_id: &str,
+    discretize: Option<usize>,
+    num_envs: usize,
+    algo: &str,
+) -> crate::Result<(ovi_envs::VecEnv, usize)> {
+    let venv = ovi_envs::VecEnv::new(env_id, discretize, num_envs)?;
+    match venv.action_space() {
+        ovi_envs::Space::Discrete(n) => {
+            let n = *n;
+            Ok((venv, n))
+        }
+        s => Err(crate::RlError::Config(format!(
+            "{env_id}: {algo} needs discrete actions, got {s:?}; use --discretize N"
+        ))),
+    }
+}
+
 /// A seeded random stream. Every random choice of a run (initialization, action sampling,
 /// minibatch shuffling, replay sampling, ε-greedy) has its own stream derived from the run
 /// seed, so changing how often one is used never shifts another.

@@ -21,11 +21,10 @@
 //!
 //! All randomness from seeded streams; single-threaded; bit-reproducible per seed.
 
-use ovi_envs::{Space, VecEnv};
 use ovi_nn::{clip_grad_norm, loss, zero, Activation, Adam, AdamConfig, Mlp};
 use serde::{Deserialize, Serialize};
 
-use crate::common::{EpisodeWindow, Progress, Stream};
+use crate::common::{discrete_vec_env, EpisodeWindow, Progress, Stream};
 use crate::{Result, RlError, TrainStats};
 
 /// DQN hyper-parameters; [`Default`] is the paper's Pendulum expert
@@ -188,15 +187,7 @@ pub fn train_dqn(
 ) -> Result<DqnOutput> {
     validate(cfg)?;
     let act = Activation::from_name(&cfg.activation)?;
-    let mut venv = VecEnv::new(env_id, discretize, 1)?;
-    let n_actions = match venv.action_space() {
-        Space::Discrete(n) => *n,
-        s => {
-            return Err(RlError::Config(format!(
-                "{env_id}: DQN needs discrete actions, got {s:?}; use --discretize N"
-            )))
-        }
-    };
+    let (mut venv, n_actions) = discrete_vec_env(env_id, discretize, 1, "DQN")?;
     let d = venv.obs_dim();
     let mut init = Stream::new(cfg.seed, 10);
     let mut explore = Stream::new(cfg.seed, 11);

@@ -25,12 +25,11 @@
 //! Randomness (env seeds `seed + i`, init, sampling, shuffling) comes from seeded streams
 //! ([`crate::common::Stream`]); a run is single-threaded and bit-reproducible.
 
-use ovi_envs::{Space, VecEnv};
 use ovi_nn::init::{SB3_ACTION_GAIN, SB3_HIDDEN_GAIN, SB3_VALUE_GAIN};
 use ovi_nn::{clip_grad_norm_multi, loss, zero, Activation, Adam, AdamConfig, Mlp};
 use serde::{Deserialize, Serialize};
 
-use crate::common::{EpisodeWindow, Progress, Stream};
+use crate::common::{discrete_vec_env, EpisodeWindow, Progress, Stream};
 use crate::{Result, RlError, TrainStats};
 
 /// PPO hyper-parameters; [`Default`] is SB3's `PPO` default with 8 envs and [64, 64] tanh,
@@ -178,15 +177,7 @@ pub fn train_ppo(
 ) -> Result<PpoOutput> {
     validate(cfg)?;
     let act = Activation::from_name(&cfg.activation)?;
-    let mut venv = VecEnv::new(env_id, discretize, cfg.n_envs)?;
-    let n_actions = match venv.action_space() {
-        Space::Discrete(n) => *n,
-        s => {
-            return Err(RlError::Config(format!(
-                "{env_id}: PPO here needs discrete actions, got {s:?}; use --discretize N"
-            )))
-        }
-    };
+    let (mut venv, n_actions) = discrete_vec_env(env_id, discretize, cfg.n_envs, "PPO")?;
     let (ne, ns, d) = (cfg.n_envs, cfg.n_steps, venv.obs_dim());
     let mut init = Stream::new(cfg.seed, 0);
     let mut sampler = Stream::new(cfg.seed, 1);

@@ -5,7 +5,7 @@ use clap::Args;
 use ovi_il::{Algo, EnvContext, IlConfig, RunSpec};
 use ovi_lab::il_expert::{default_expert, load_expert, ExpertAdapter};
 use ovi_lab::il_spec::{preset, SweepSpec};
-use ovi_lab::il_sweep::{default_jobs, parse_shard, run_sweep, slurm_script, SweepOptions};
+use ovi_lab::il_sweep::{default_jobs, parse_shard, run_sweep, slurm_script, Record, SweepOptions};
 use std::collections::BTreeMap;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -124,29 +124,34 @@ pub fn run(a: RunArgs) -> Result<()> {
     };
     let oracle = ExpertAdapter(expert);
     let t = std::time::Instant::now();
-    let ctx = EnvContext::build(d.id, &oracle, cfg.common.subsample, Some(a.n_traj))?;
+    let ctx = EnvContext::build(
+        d.id,
+        &oracle,
+        cfg.common.subsample,
+        Some(a.n_traj),
+        cfg.common.offline_trajectories,
+    )?;
     let spec = RunSpec {
         algo,
         width: a.width,
         n_traj: a.n_traj,
         seed: a.seed,
     };
+    let setup_s = t.elapsed().as_secs_f64();
+    let t = std::time::Instant::now();
     let o = ovi_il::run(&ctx, &oracle, &spec, &cfg)?;
-    let rec = serde_json::json!({
-        "env": d.id, "algo": algo.name(), "width": a.width, "n_traj": a.n_traj, "seed": a.seed,
-        "return": o.ret, "normalized": o.normalized, "expert_return": ctx.expert_return,
-        "tau_e": ctx.tau_e(a.n_traj), "expert_queries": o.expert_queries,
-        "offline_samples": o.offline_samples, "env_steps": o.env_steps,
-        "dataset_size": o.dataset_size, "eval_returns": o.eval_returns,
-        "wall_s": t.elapsed().as_secs_f64(),
-    });
+    let rec = Record::from_outcome(d.id, &spec, &ctx, o, t.elapsed().as_secs_f64());
     if a.json {
-        println!("{rec}");
+        // The sweep record plus `setup_s`: measuring the expert and collecting the offline
+        // dataset, which a sweep does once per env and `wall_s` therefore excludes.
+        let mut v = serde_json::to_value(&rec)?;
+        v["setup_s"] = serde_json::json!(setup_s);
+        println!("{v}");
     } else {
         println!(
-            "{} {} width {} N {} seed {}: return {:.1} (normalized {:.3}; expert {:.1}), {} expert queries, {} offline samples, {} env steps, {:.2} s",
-            algo.paper_name(), d.id, a.width, a.n_traj, a.seed, o.ret, o.normalized, ctx.expert_return,
-            o.expert_queries, o.offline_samples, o.env_steps, t.elapsed().as_secs_f64()
+            "{} {} width {} N {} seed {}: return {:.1} (normalized {:.3}; expert {:.1}), {} expert queries, {} offline samples, {} env steps, {:.2} s (+ {:.2} s measuring the expert and collecting the offline data)",
+            algo.paper_name(), d.id, a.width, a.n_traj, a.seed, rec.ret, rec.normalized, rec.expert_return,
+            rec.expert_queries, rec.offline_samples, rec.env_steps, rec.wall_s, setup_s
         );
     }
     Ok(())

@@ -153,6 +153,13 @@ pub struct CommonConfig {
     /// Label every f-th state of an episode; `None` = env default (authors' runs: CartPole 25,
     /// Acrobot 15, LunarLander 5, Pendulum 5).
     pub subsample: Option<usize>,
+    /// How many expert trajectories' worth of steps the offline dataset is collected for:
+    /// τ_E of this N. `None` = N_max, the largest budget of the runs (the protocol:
+    /// budget N uses the first N/N_max of the data). The authors' code caches that dataset
+    /// in a file whose name does not record N_max, so a dataset collected for an earlier,
+    /// larger budget list is reused unchanged by later runs with a smaller one (and then N =
+    /// N_max uses all of it); setting this to the larger list's N_max reproduces that.
+    pub offline_trajectories: Option<usize>,
 }
 
 impl Default for CommonConfig {
@@ -161,6 +168,7 @@ impl Default for CommonConfig {
             eval_episodes: 10,
             hidden_layers: 2,
             subsample: None,
+            offline_trajectories: None,
         }
     }
 }

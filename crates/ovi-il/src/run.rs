@@ -135,12 +135,14 @@ pub fn evaluate(
 
 impl EnvContext {
     /// Measures the expert and collects the offline dataset. `subsample` / `n_max` override
-    /// the env defaults (`n_max` is raised to at least the paper's N_max).
+    /// the env defaults (`n_max` is raised to at least the paper's N_max);
+    /// `offline_trajectories` is [`crate::CommonConfig::offline_trajectories`].
     pub fn build(
         env_id: &str,
         expert: &dyn ExpertOracle,
         subsample: Option<usize>,
         n_max: Option<usize>,
+        offline_trajectories: Option<usize>,
     ) -> Result<EnvContext> {
         let defaults = env_defaults(env_id).ok_or_else(|| IlError::Invalid(format!("env {env_id:?}: no paper protocol (known: CartPole-v1, Acrobot-v1, LunarLander-v3, Pendulum-v1)")))?;
         let mut env = make_env(&defaults)?;
@@ -164,6 +166,9 @@ impl EnvContext {
             return Err(IlError::Invalid("subsample: must be ≥ 1".into()));
         }
         let n_max = n_max.unwrap_or(0).max(defaults.n_max());
+        if offline_trajectories == Some(0) {
+            return Err(IlError::Invalid("offline_trajectories: must be ≥ 1".into()));
+        }
         // Mean expert episode length: 200 deterministic episodes after reset(seed=0).
         env.reset(Some(0));
         let mut total_len = 0usize;
@@ -181,7 +186,7 @@ impl EnvContext {
         let rets = evaluate(&defaults, 0, 10, |o| Ok(expert.greedy_action(o)))?;
         let expert_return = rets.iter().sum::<f64>() / rets.len() as f64;
         // Offline dataset: seed 0, stochastic expert, τ_E(N_max) steps, every f-th state.
-        let steps = (n_max as f64 * mean_expert_len) as usize;
+        let steps = (offline_trajectories.unwrap_or(n_max) as f64 * mean_expert_len) as usize;
         let mut rng = ChaCha8Rng::seed_from_u64(mix_seed(0, 0x0FF1));
         let mut probs = vec![0.0; n_actions];
         let mut offline = Dataset::new(obs_dim);

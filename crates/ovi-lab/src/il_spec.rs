@@ -149,6 +149,9 @@ impl SweepSpec {
         if c.subsample == Some(0) {
             return Err(bad("common.subsample", "must be ≥ 1"));
         }
+        if c.offline_trajectories == Some(0) {
+            return Err(bad("common.offline_trajectories", "must be ≥ 1"));
+        }
         let lr = |f: &str, v: f64| {
             if v > 0.0 && v.is_finite() {
                 Ok(())

@@ -45,6 +45,34 @@ pub struct Record {
 pub type Key = (String, String, usize, usize, u64);
 
 impl Record {
+    /// The record of one finished run of `spec` on `env` (wall time of the run itself,
+    /// not of building the env's context, which sweeps share between runs).
+    pub fn from_outcome(
+        env: &str,
+        spec: &ovi_il::RunSpec,
+        ctx: &EnvContext,
+        o: ovi_il::RunOutcome,
+        wall_s: f64,
+    ) -> Record {
+        Record {
+            env: env.to_string(),
+            algo: spec.algo.name().to_string(),
+            width: spec.width,
+            n_traj: spec.n_traj,
+            seed: spec.seed,
+            ret: o.ret,
+            normalized: o.normalized,
+            expert_return: ctx.expert_return,
+            tau_e: ctx.tau_e(spec.n_traj),
+            expert_queries: o.expert_queries,
+            offline_samples: o.offline_samples,
+            env_steps: o.env_steps,
+            dataset_size: o.dataset_size,
+            eval_returns: o.eval_returns,
+            wall_s,
+        }
+    }
+
     pub fn key(&self) -> Key {
         (
             self.env.clone(),
@@ -196,11 +224,14 @@ pub fn run_sweep(specs: &[SweepSpec], out: &Path, opts: &SweepOptions) -> Result
     // Experts: spec tables, then options, then the defaults.
     let mut experts: BTreeMap<String, ExpertAdapter> = BTreeMap::new();
     let mut n_max: BTreeMap<String, usize> = BTreeMap::new();
-    let mut subsample: BTreeMap<String, Option<usize>> = BTreeMap::new();
+    let mut subsample: BTreeMap<String, (Option<usize>, Option<usize>)> = BTreeMap::new();
     for (p, cfg) in &pending {
         let m = n_max.entry(p.env.clone()).or_insert(0);
         *m = (*m).max(p.spec.n_traj);
-        subsample.insert(p.env.clone(), cfg.common.subsample);
+        subsample.insert(
+            p.env.clone(),
+            (cfg.common.subsample, cfg.common.offline_trajectories),
+        );
     }
     for env in n_max.keys() {
         let from_spec = specs.iter().find_map(|s| {
@@ -228,7 +259,8 @@ pub fn run_sweep(specs: &[SweepSpec], out: &Path, opts: &SweepOptions) -> Result
     let contexts: Vec<Result<EnvContext, LabError>> = pool.install(|| {
         envs.par_iter()
             .map(|env| {
-                EnvContext::build(env, &experts[env], subsample[env], Some(n_max[env]))
+                let (sub, offline_n) = subsample[env];
+                EnvContext::build(env, &experts[env], sub, Some(n_max[env]), offline_n)
                     .map_err(|e| LabError::Invalid(format!("{env}: {e}")))
             })
             .collect()
@@ -265,23 +297,7 @@ pub fn run_sweep(specs: &[SweepSpec], out: &Path, opts: &SweepOptions) -> Result
             let c = &ctx[&p.env];
             let o = run(c, &experts[&p.env], &p.spec, cfg)
                 .map_err(|e| LabError::Invalid(format!("{} {:?}: {e}", p.env, p.spec)))?;
-            let rec = Record {
-                env: p.env.clone(),
-                algo: p.spec.algo.name().to_string(),
-                width: p.spec.width,
-                n_traj: p.spec.n_traj,
-                seed: p.spec.seed,
-                ret: o.ret,
-                normalized: o.normalized,
-                expert_return: c.expert_return,
-                tau_e: c.tau_e(p.spec.n_traj),
-                expert_queries: o.expert_queries,
-                offline_samples: o.offline_samples,
-                env_steps: o.env_steps,
-                dataset_size: o.dataset_size,
-                eval_returns: o.eval_returns,
-                wall_s: t.elapsed().as_secs_f64(),
-            };
+            let rec = Record::from_outcome(&p.env, &p.spec, c, o, t.elapsed().as_secs_f64());
             let mut line = serde_json::to_string(&rec).map_err(|e| LabError::Invalid(e.to_string()))?;
             line.push('\n');
             {

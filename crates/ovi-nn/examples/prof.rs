@@ -39,6 +39,14 @@ fn main() {
             std::hint::black_box(&mut v);
         }
         let tt = t.elapsed().as_secs_f64() * 1e6 / reps as f64;
+        let reps1 = 20000;
+        let t = Instant::now();
+        for i in 0..reps1 {
+            let r = i % n;
+            std::hint::black_box(mlp.forward(&x[r * 4..r * 4 + 4], 1, &mut ws).unwrap());
+        }
+        let t1 = t.elapsed().as_secs_f64() * 1e6 / reps1 as f64;
+        println!("w={w} forward(batch 1) {t1:.2}us");
         println!("w={w} forward {tf:.1}us loss {tl:.1}us backward {tb:.1}us tanh(n*w) {tt:.1}us");
     }
 }

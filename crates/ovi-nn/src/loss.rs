@@ -213,24 +213,73 @@ pub fn cross_entropy_soft(
 ) -> Result<f32> {
     check_shape("cross_entropy_soft logits", logits, n, a, grad)?;
     check_len("cross_entropy_soft target_probs", target_probs.len(), n * a)?;
-    let inv_n = 1.0 / n as f32;
-    let mut total = 0.0f64;
-    for ((z, g), p) in logits
-        .chunks_exact(a)
-        .zip(grad.chunks_exact_mut(a))
-        .zip(target_probs.chunks_exact(a))
-    {
-        let (max, lse) = softmax_into(z, g);
-        let mut psum = 0.0f32;
-        for (&pk, &zk) in p.iter().zip(z) {
-            total -= (pk * (zk - max - lse)) as f64;
-            psum += pk;
-        }
-        for (gk, &pk) in g.iter_mut().zip(p) {
-            *gk = (psum * *gk - pk) * inv_n;
+    Ok((soft_ce_core(logits, n, a, target_probs, grad) / n.max(1) as f64) as f32)
+}
+
+multiversion! {
+    /// The checked-input body of [`cross_entropy_soft`]; returns the summed loss.
+    fn soft_ce_core(logits: &[f32], n: usize, a: usize, target_probs: &[f32], grad: &mut [f32]) -> f64 {
+        match a {
+            2 => soft_ce_blocks(logits, n, 2, target_probs, grad),
+            3 => soft_ce_blocks(logits, n, 3, target_probs, grad),
+            4 => soft_ce_blocks(logits, n, 4, target_probs, grad),
+            _ => soft_ce_blocks(logits, n, a, target_probs, grad),
         }
     }
-    Ok((total / n.max(1) as f64) as f32)
+}
+
+/// Blocks of rows, each step over the whole block so the `exp` (the cost of this loss)
+/// vectorizes; per element the operations and their order are those of a row-by-row
+/// softmax (`max`, `e = exp(z − max)`, `s = Σ e`, `p = e·(1/s)`, `lse = ln s`), so the
+/// result does not depend on the block size. On CartPole's width-2 OVI runs the row-by-row
+/// version was 28–38% of the run (perf, Xeon 2.0 GHz); see `ce_blocks` for the same idea.
+#[inline(always)]
+fn soft_ce_blocks(logits: &[f32], n: usize, a: usize, target_probs: &[f32], grad: &mut [f32]) -> f64 {
+    let inv_n = 1.0 / n as f32;
+    let mut total = 0.0f64;
+    let mut mx = [0.0f32; BLOCK];
+    let mut ls = [0.0f32; BLOCK];
+    let mut inv = [0.0f32; BLOCK];
+    for r0 in (0..n).step_by(BLOCK) {
+        let rows = (n - r0).min(BLOCK);
+        let z = &logits[r0 * a..(r0 + rows) * a];
+        let t = &target_probs[r0 * a..(r0 + rows) * a];
+        let g = &mut grad[r0 * a..(r0 + rows) * a];
+        for ((zr, gr), m) in z.chunks_exact(a).zip(g.chunks_exact_mut(a)).zip(mx.iter_mut()) {
+            *m = zr.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+            for (gk, &zk) in gr.iter_mut().zip(zr) {
+                *gk = zk - *m;
+            }
+        }
+        g.iter_mut().for_each(|v| *v = exp_f32(*v));
+        for (gr, s) in g.chunks_exact(a).zip(ls.iter_mut()) {
+            let mut acc = 0.0f32;
+            for &e in gr {
+                acc += e;
+            }
+            *s = acc;
+        }
+        for (v, &s) in inv[..rows].iter_mut().zip(&ls[..rows]) {
+            *v = 1.0 / s;
+        }
+        ls[..rows].iter_mut().for_each(|v| *v = ln_f32(*v));
+        for (r, ((gr, tr), zr)) in g
+            .chunks_exact_mut(a)
+            .zip(t.chunks_exact(a))
+            .zip(z.chunks_exact(a))
+            .enumerate()
+        {
+            let mut psum = 0.0f32;
+            for (&pk, &zk) in tr.iter().zip(zr) {
+                total -= (pk * (zk - mx[r] - ls[r])) as f64;
+                psum += pk;
+            }
+            for (gk, &pk) in gr.iter_mut().zip(tr) {
+                *gk = (psum * (*gk * inv[r]) - pk) * inv_n;
+            }
+        }
+    }
+    total
 }
 
 /// The OVI/SPOIL linear objective, as a loss to minimize:
@@ -247,16 +296,35 @@ pub fn ovi_linear_loss(
     check_shape("ovi_linear_loss q", q, n, a, grad)?;
     check_len("ovi_linear_loss expert_actions", expert_actions.len(), n)?;
     check_len("ovi_linear_loss pi", pi.len(), n * a)?;
-    let inv_n = 1.0 / n as f32;
+    for (i, &ae) in expert_actions.iter().enumerate() {
+        check_index("ovi_linear_loss expert_actions", i, ae, a)?;
+    }
+    Ok((ovi_linear_core(q, a, expert_actions, pi, grad) / n.max(1) as f64) as f32)
+}
+
+multiversion! {
+    /// The checked-input body of [`ovi_linear_loss`] (returns the summed loss), with
+    /// constant-`a` copies for common action counts so the rows unroll.
+    fn ovi_linear_core(q: &[f32], a: usize, expert_actions: &[usize], pi: &[f32], grad: &mut [f32]) -> f64 {
+        match a {
+            2 => ovi_linear_rows(q, 2, expert_actions, pi, grad),
+            3 => ovi_linear_rows(q, 3, expert_actions, pi, grad),
+            4 => ovi_linear_rows(q, 4, expert_actions, pi, grad),
+            _ => ovi_linear_rows(q, a, expert_actions, pi, grad),
+        }
+    }
+}
+
+#[inline(always)]
+fn ovi_linear_rows(q: &[f32], a: usize, expert_actions: &[usize], pi: &[f32], grad: &mut [f32]) -> f64 {
+    let inv_n = 1.0 / expert_actions.len() as f32;
     let mut total = 0.0f64;
-    for (i, (((qr, g), p), &ae)) in q
+    for (((qr, g), p), &ae) in q
         .chunks_exact(a)
         .zip(grad.chunks_exact_mut(a))
         .zip(pi.chunks_exact(a))
         .zip(expert_actions)
-        .enumerate()
     {
-        check_index("ovi_linear_loss expert_actions", i, ae, a)?;
         let mut expect = 0.0f32;
         for ((gk, &pk), &qk) in g.iter_mut().zip(p).zip(qr) {
             expect += pk * qk;
@@ -265,7 +333,7 @@ pub fn ovi_linear_loss(
         g[ae] -= inv_n;
         total -= (qr[ae] - expect) as f64;
     }
-    Ok((total / n.max(1) as f64) as f32)
+    total
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -453,6 +521,45 @@ pub fn ppo_clipped(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The blocked soft cross-entropy equals the row-by-row computation bit for bit, for
+    /// the specialized class counts and a generic one, across a partial last block.
+    #[test]
+    fn soft_cross_entropy_blocks_match_rows() {
+        for a in [2usize, 3, 4, 11] {
+            let n = 2 * BLOCK + 7;
+            let z: Vec<f32> = (0..n * a)
+                .map(|i| ((i * 7919 % 997) as f32) * 0.37 - 150.0)
+                .collect();
+            let mut t: Vec<f32> = (0..n * a).map(|i| ((i * 31 % 13) as f32) + 0.5).collect();
+            for row in t.chunks_exact_mut(a) {
+                let s: f32 = row.iter().sum();
+                row.iter_mut().for_each(|v| *v /= s);
+            }
+            let mut g = vec![0.0f32; n * a];
+            let loss = cross_entropy_soft(&z, n, a, &t, &mut g).unwrap();
+            let inv_n = 1.0 / n as f32;
+            let (mut want, mut total) = (vec![0.0f32; n * a], 0.0f64);
+            for ((zr, gr), tr) in z
+                .chunks_exact(a)
+                .zip(want.chunks_exact_mut(a))
+                .zip(t.chunks_exact(a))
+            {
+                let (max, lse) = softmax_into(zr, gr);
+                let mut psum = 0.0f32;
+                for (&pk, &zk) in tr.iter().zip(zr) {
+                    total -= (pk * (zk - max - lse)) as f64;
+                    psum += pk;
+                }
+                for (gk, &pk) in gr.iter_mut().zip(tr) {
+                    *gk = (psum * *gk - pk) * inv_n;
+                }
+            }
+            let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&g), bits(&want), "gradient, a = {a}");
+            assert_eq!(loss, (total / n as f64) as f32, "a = {a}");
+        }
+    }
 
     #[test]
     fn helpers() {

@@ -170,23 +170,28 @@ const NR: usize = 32;
 
 multiversion! {
 /// `C[m×n] (+)= A[m×k]·B[k×n]` with B, C row-major and n long: register tiles of
-/// 4 rows × 16 columns, A's entries broadcast.
+/// 4 rows × 32 columns, A's entries broadcast; the last `n mod 32` columns go to
+/// [`narrow`].
 fn wide(m: usize, k: usize, n: usize, a: Op<'_>, b: &[f32], ldb: usize, c: &mut [f32], ldc: usize, init: Init<'_>) {
-    let mut i = 0;
-    while i < m {
-        let rows = (m - i).min(4);
-        match rows {
-            4 => wide_rows::<4>(i, k, n, a, b, ldb, c, ldc, init),
-            3 => wide_rows::<3>(i, k, n, a, b, ldb, c, ldc, init),
-            2 => wide_rows::<2>(i, k, n, a, b, ldb, c, ldc, init),
-            _ => wide_rows::<1>(i, k, n, a, b, ldb, c, ldc, init),
+    let tiled = n / NR * NR;
+    if tiled > 0 {
+        let mut i = 0;
+        while i < m {
+            let rows = (m - i).min(4);
+            match rows {
+                4 => wide_rows::<4>(i, k, tiled, a, b, ldb, c, ldc, init),
+                3 => wide_rows::<3>(i, k, tiled, a, b, ldb, c, ldc, init),
+                2 => wide_rows::<2>(i, k, tiled, a, b, ldb, c, ldc, init),
+                _ => wide_rows::<1>(i, k, tiled, a, b, ldb, c, ldc, init),
+            }
+            i += rows;
         }
-        i += rows;
     }
+    narrow(m, k, tiled..n, a, b, ldb, c, ldc, init);
+}
 }
 
-}
-
+/// Full 32-column tiles of rows `i0..i0+MR` over columns `0..n` (`n` a multiple of NR).
 #[inline(always)]
 #[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
 fn wide_rows<const MR: usize>(
@@ -227,14 +232,69 @@ fn wide_rows<const MR: usize>(
         }
         j += NR;
     }
-    // Column tail: same accumulation order per element as the tiles.
-    for r in 0..MR {
-        for jj in j..n {
-            let mut s = init.start(i0 + r, c[(i0 + r) * ldc + jj]);
-            for p in 0..k {
-                s += a.data[(i0 + r) * a.rs + p * a.cs] * b[p * ldb + jj];
+}
+
+/// Rows of [`narrow`] accumulated side by side: independent dependency chains, so the
+/// adds overlap instead of waiting on each other.
+const NARROW_ROWS: usize = 4;
+
+/// The columns `cols` of `C (+)= A·B` (fewer than 32: a batch of one observation, or the
+/// tail of a long batch). Each element is still `init + Σ_p a[i,p]·b[p,j]` summed in
+/// order p = 0, 1, …, exactly as in the tiles, so results do not depend on the batch size
+/// or on where a column falls; the speed comes from running 8 rows' chains at once.
+/// Measured (CartPole OVI run, width 64, Xeon 2.0 GHz): one expert query fell from ≈14 µs
+/// to ≈ see `crates/ovi-nn/examples/prof.rs`.
+#[inline(always)]
+#[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
+fn narrow(
+    m: usize,
+    k: usize,
+    cols: std::ops::Range<usize>,
+    a: Op<'_>,
+    b: &[f32],
+    ldb: usize,
+    c: &mut [f32],
+    ldc: usize,
+    init: Init<'_>,
+) {
+    for jj in cols {
+        let mut i = 0;
+        while i + NARROW_ROWS <= m {
+            let mut acc = [0.0f32; NARROW_ROWS];
+            for r in 0..NARROW_ROWS {
+                acc[r] = init.start(i + r, c[(i + r) * ldc + jj]);
             }
-            c[(i0 + r) * ldc + jj] = s;
+            if a.cs == 1 {
+                // Row-major A (a layer's weights): eight contiguous rows, bounds checked
+                // once, so the loop is loads, multiplies and adds only.
+                let rows: [&[f32]; NARROW_ROWS] =
+                    std::array::from_fn(|r| &a.data[(i + r) * a.rs..(i + r) * a.rs + k]);
+                let bcol = &b[jj..];
+                for p in 0..k {
+                    let bv = bcol[p * ldb];
+                    for r in 0..NARROW_ROWS {
+                        acc[r] += rows[r][p] * bv;
+                    }
+                }
+            } else {
+                for p in 0..k {
+                    let bv = b[p * ldb + jj];
+                    for r in 0..NARROW_ROWS {
+                        acc[r] += a.data[(i + r) * a.rs + p * a.cs] * bv;
+                    }
+                }
+            }
+            for r in 0..NARROW_ROWS {
+                c[(i + r) * ldc + jj] = acc[r];
+            }
+            i += NARROW_ROWS;
+        }
+        for ii in i..m {
+            let mut s = init.start(ii, c[ii * ldc + jj]);
+            for p in 0..k {
+                s += a.data[ii * a.rs + p * a.cs] * b[p * ldb + jj];
+            }
+            c[ii * ldc + jj] = s;
         }
     }
 }
@@ -331,6 +391,59 @@ mod tests {
         c
     }
 
+    /// A column computed alone (batch of one) equals the same column inside a long batch,
+    /// bit for bit, wherever it falls (tile or tail): the sum order never depends on n.
+    #[test]
+    fn column_results_do_not_depend_on_batch_size() {
+        let (m, k, n) = (19, 13, 75);
+        let a: Vec<f32> = (0..m * k)
+            .map(|i| ((i * 37 % 101) as f32) * 0.013 - 0.6)
+            .collect();
+        let b: Vec<f32> = (0..k * n).map(|i| ((i * 17 % 89) as f32) * 0.021 - 0.9).collect();
+        let bias: Vec<f32> = (0..m).map(|i| i as f32 * 0.1 - 0.7).collect();
+        let av = Op {
+            data: &a,
+            rs: k,
+            cs: 1,
+        };
+        let mut full = vec![0.0f32; m * n];
+        matmul(
+            m,
+            k,
+            n,
+            av,
+            Op {
+                data: &b,
+                rs: n,
+                cs: 1,
+            },
+            &mut full,
+            n,
+            Init::Bias(&bias),
+        );
+        for j in [0, 5, 31, 32, 63, 64, 74] {
+            let col: Vec<f32> = (0..k).map(|p| b[p * n + j]).collect();
+            let mut one = vec![0.0f32; m];
+            matmul(
+                m,
+                k,
+                1,
+                av,
+                Op {
+                    data: &col,
+                    rs: 1,
+                    cs: 1,
+                },
+                &mut one,
+                1,
+                Init::Bias(&bias),
+            );
+            for i in 0..m {
+                assert_eq!(one[i].to_bits(), full[i * n + j].to_bits(), "row {i} column {j}");
+            }
+        }
+    }
+
     #[test]
     fn every_path_matches_naive() {
         // (m, k, n, A (rs, cs), B (rs, cs)): covers faer, the wide and dot kernels (with
@@ -339,6 +452,8 @@ mod tests {
         let cases: &[Case] = &[
             (3, 5, 37, (1, 3), (37, 1)),     // wide, A transposed view, column tail
             (9, 4, 50, (4, 1), (50, 1)),     // wide, row tiles 4+4+1
+            (20, 64, 1, (64, 1), (1, 1)),    // narrow only (one observation), rows 8+8+4
+            (17, 5, 70, (1, 17), (70, 1)),   // wide tiles + narrow tail of 6 columns
             (2, 100, 3, (100, 1), (1, 100)), // dots 2×2 + tail column, lane tail
             (5, 19, 4, (19, 1), (1, 19)),    // dots with odd rows
             (40, 33, 50, (33, 1), (50, 1)),  // faer

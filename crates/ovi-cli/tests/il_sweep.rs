@@ -48,7 +48,15 @@ fn records(dir: &Path) -> Vec<String> {
 }
 
 fn sweep(spec: &Path, out: &Path, jobs: usize) {
-    let s = Command::new(env!("CARGO_BIN_EXE_ovi"))
+    sweep_with_simd(spec, out, jobs, None)
+}
+
+fn sweep_with_simd(spec: &Path, out: &Path, jobs: usize, simd: Option<&str>) {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_ovi"));
+    if let Some(level) = simd {
+        cmd.env("OVI_SIMD", level);
+    }
+    let s = cmd
         .args([
             "sweep",
             spec.to_str().unwrap(),
@@ -106,6 +114,25 @@ fn records_do_not_depend_on_jobs() {
     ] {
         assert!(j1.join(f).exists(), "{f} missing");
     }
+}
+
+/// The kernels are compiled for AVX-512, AVX2 and SSE2 and pick the best the CPU has;
+/// each performs the same IEEE operations in the same order, so forcing a lower level
+/// (`OVI_SIMD`) must leave every record bit-identical. (On a CPU without AVX-512 or AVX2 the
+/// levels coincide and this only checks determinism.)
+#[test]
+fn records_do_not_depend_on_the_instruction_set() {
+    let t = tempfile::tempdir().unwrap();
+    let spec = write_spec(t.path(), &write_expert(t.path()), 3, 1);
+    let mut all = Vec::new();
+    for level in ["avx512", "avx2", "sse2"] {
+        let out = t.path().join(level);
+        sweep_with_simd(&spec, &out, 2, Some(level));
+        all.push(records(&out));
+    }
+    assert_eq!(all[0].len(), 4 * 2 * 2);
+    assert_eq!(all[0], all[1], "AVX-512 vs AVX2");
+    assert_eq!(all[0], all[2], "AVX-512 vs SSE2");
 }
 
 #[test]

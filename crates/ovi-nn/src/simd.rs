@@ -23,13 +23,12 @@ macro_rules! multiversion {
                 #[target_feature(enable = "avx2")]
                 #[allow(clippy::too_many_arguments)]
                 unsafe fn v256($($arg: $ty),*) $(-> $ret)? { inner($($arg),*) }
-                if std::arch::is_x86_feature_detected!("avx512f") {
-                    // SAFETY: the CPU supports AVX-512F (checked just above).
-                    return unsafe { v512($($arg),*) };
-                }
-                if std::arch::is_x86_feature_detected!("avx2") {
-                    // SAFETY: the CPU supports AVX2 (checked just above).
-                    return unsafe { v256($($arg),*) };
+                match $crate::simd::level() {
+                    // SAFETY: `level` reports AVX-512F only if the CPU supports it.
+                    3 => return unsafe { v512($($arg),*) },
+                    // SAFETY: `level` reports AVX2 only if the CPU supports it.
+                    2 => return unsafe { v256($($arg),*) },
+                    _ => {}
                 }
             }
             inner($($arg),*)
@@ -37,6 +36,31 @@ macro_rules! multiversion {
     };
 }
 pub(crate) use multiversion;
+
+/// The instruction set the kernels use: 3 = AVX-512F, 2 = AVX2, 1 = baseline. The best the
+/// CPU has, unless `OVI_SIMD` (`avx512`, `avx2`, `sse2`) asks for a lower one (results
+/// are the same bits whichever is used; only speed differs). Read once per process.
+#[cfg(target_arch = "x86_64")]
+pub(crate) fn level() -> u8 {
+    use std::sync::OnceLock;
+    static LEVEL: OnceLock<u8> = OnceLock::new();
+    *LEVEL.get_or_init(|| {
+        let best = if std::arch::is_x86_feature_detected!("avx512f") {
+            3
+        } else if std::arch::is_x86_feature_detected!("avx2") {
+            2
+        } else {
+            1
+        };
+        let asked = match std::env::var("OVI_SIMD").as_deref() {
+            Ok("avx512") => 3,
+            Ok("avx2") => 2,
+            Ok("sse2") => 1,
+            _ => 3,
+        };
+        best.min(asked)
+    })
+}
 
 /// e^x for x ≤ 0 or moderate x, in f32, branch-free (Cephes `expf`): x = n·ln2 + r,
 /// a degree-5 polynomial for e^r, 2^n from the exponent bits. Relative error < 2e-7 on

@@ -235,15 +235,17 @@ fn wide_rows<const MR: usize>(
 }
 
 /// Rows of [`narrow`] accumulated side by side: independent dependency chains, so the
-/// adds overlap instead of waiting on each other.
+/// adds overlap instead of each waiting for the previous one. 4 measured best (8 and 6
+/// spill the row pointers to the stack).
 const NARROW_ROWS: usize = 4;
 
 /// The columns `cols` of `C (+)= A·B` (fewer than 32: a batch of one observation, or the
 /// tail of a long batch). Each element is still `init + Σ_p a[i,p]·b[p,j]` summed in
 /// order p = 0, 1, …, exactly as in the tiles, so results do not depend on the batch size
-/// or on where a column falls; the speed comes from running 8 rows' chains at once.
-/// Measured (CartPole OVI run, width 64, Xeon 2.0 GHz): one expert query fell from ≈14 µs
-/// to ≈ see `crates/ovi-nn/examples/prof.rs`.
+/// or on where a column falls (tested). Measured with `cargo run --release -p ovi-nn
+/// --example prof` (Xeon 2.0 GHz, AVX-512): one forward pass of a [4→64→64→2] network on
+/// one observation (an expert query or a greedy learner step) 16.9 µs with one chain per
+/// element → 7.7–8.0 µs.
 #[inline(always)]
 #[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
 fn narrow(

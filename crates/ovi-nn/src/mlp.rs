@@ -176,14 +176,7 @@ impl Mlp {
         ws.has_forward = true;
         let din = self.input_dim();
         // Transpose the input into feature-major acts[0].
-        {
-            let a0 = &mut ws.acts[0][..din * n];
-            for (i, row) in x.chunks_exact(din).enumerate() {
-                for (k, &v) in row.iter().enumerate() {
-                    a0[k * n + i] = v;
-                }
-            }
-        }
+        transpose(x, n, din, &mut ws.acts[0][..din * n]);
         let last = self.layers.len() - 1;
         for (l, lr) in self.layers.iter().enumerate() {
             let (head, tail) = ws.acts.split_at_mut(l + 1);
@@ -208,11 +201,7 @@ impl Mlp {
         let dout = self.output_dim();
         let y = &ws.acts[last + 1][..dout * n];
         let o = &mut ws.out[..n * dout];
-        for (j, col) in y.chunks_exact(n).enumerate() {
-            for (i, &v) in col.iter().enumerate() {
-                o[i * dout + j] = v;
-            }
-        }
+        transpose(y, dout, n, o);
         Ok(&ws.out[..n * dout])
     }
 
@@ -228,14 +217,7 @@ impl Mlp {
         check_len("backward d_out", d_out.len(), n * self.output_dim())?;
         check_len("backward grads", grads.len(), self.params.len())?;
         let dout = self.output_dim();
-        {
-            let d = &mut ws.da[..dout * n];
-            for (i, row) in d_out.chunks_exact(dout).enumerate() {
-                for (j, &v) in row.iter().enumerate() {
-                    d[j * n + i] = v;
-                }
-            }
-        }
+        transpose(d_out, n, dout, &mut ws.da[..dout * n]);
         let last = self.layers.len() - 1;
         for (l, lr) in self.layers.iter().enumerate().rev() {
             let delta = &mut ws.da[..lr.fan_out * n];
@@ -292,6 +274,50 @@ impl Mlp {
             }
         }
         Ok(())
+    }
+}
+
+/// `dst[c × r] = srcᵀ` for a row-major `src[r × c]` (batch ↔ feature-major). One of the two
+/// sides is a network's input or output width (2–11 in the paper's envs), so that width
+/// gets a constant-size copy the compiler unrolls; the generic loop was ≈ 7–13% of a
+/// width-2 OVI run (perf, CartPole).
+fn transpose(src: &[f32], rows: usize, cols: usize, dst: &mut [f32]) {
+    #[inline(always)]
+    fn narrow_cols<const C: usize>(src: &[f32], rows: usize, dst: &mut [f32]) {
+        let (d, _) = dst.split_at_mut(C * rows);
+        for (i, row) in src.chunks_exact(C).enumerate() {
+            let row: &[f32; C] = row.try_into().expect("C columns");
+            for k in 0..C {
+                d[k * rows + i] = row[k];
+            }
+        }
+    }
+    #[inline(always)]
+    fn narrow_rows<const R: usize>(src: &[f32], cols: usize, dst: &mut [f32]) {
+        let rows: [&[f32]; R] = std::array::from_fn(|j| &src[j * cols..(j + 1) * cols]);
+        for (i, out) in dst.chunks_exact_mut(R).enumerate() {
+            let out: &mut [f32; R] = out.try_into().expect("R rows");
+            for j in 0..R {
+                out[j] = rows[j][i];
+            }
+        }
+    }
+    match (rows, cols) {
+        (_, 2) => narrow_cols::<2>(src, rows, dst),
+        (_, 3) => narrow_cols::<3>(src, rows, dst),
+        (_, 4) => narrow_cols::<4>(src, rows, dst),
+        (_, 6) => narrow_cols::<6>(src, rows, dst),
+        (_, 8) => narrow_cols::<8>(src, rows, dst),
+        (2, _) => narrow_rows::<2>(src, cols, dst),
+        (3, _) => narrow_rows::<3>(src, cols, dst),
+        (4, _) => narrow_rows::<4>(src, cols, dst),
+        _ => {
+            for (i, row) in src.chunks_exact(cols).enumerate() {
+                for (k, &v) in row.iter().enumerate() {
+                    dst[k * rows + i] = v;
+                }
+            }
+        }
     }
 }
 

@@ -66,15 +66,32 @@ fn all_four_learners_run_and_account_for_their_budget() {
 /// authors' 51 seeds average 0.9998 normalized (SEM 0.0002), so a mean over 3 seeds below
 /// 0.9 would be far outside their spread. Opt-in: ~10 s per seed in the test profile.
 ///
-/// KNOWN TO FAIL today: seeds 0 and 1 reach 1.0, seed 2 collapses to 0.21 (mean 0.735); it is
-/// skipped by `.ci/run` until the cause is found (issue 5's notes).
+/// KNOWN TO FAIL with the issue's protocol (offline dataset of τ_E(N_max = 10) steps): seeds
+/// 0 and 1 reach 1.0, seed 2 collapses to 0.50 (mean 0.83), so `.ci/run` skips it. With the
+/// dataset the authors' code most likely sliced (next test) all three seeds reach 1.0.
 #[test]
 #[ignore]
 fn ovi_width64_n10_reaches_the_expert() {
+    assert!(mean_ovi_width64_n10(None) > 0.9);
+}
+
+/// The same cell with the offline dataset the authors' code most likely used: their cache
+/// file name does not record N_max, so the dataset collected for their default budget list
+/// (N_max = 100) is what later runs with N ≤ 10 sliced (see
+/// `CommonConfig::offline_trajectories`). Opt-in, like the test above.
+#[test]
+#[ignore]
+fn authors_cached_dataset_lets_ovi_width64_reach_the_expert() {
+    assert!(mean_ovi_width64_n10(Some(100)) > 0.9);
+}
+
+/// Mean normalized return of OVI, width 64, N = 10, seeds 0–2 (1.0 when the reference
+/// experts are absent, so the callers pass vacuously there).
+fn mean_ovi_width64_n10(offline_trajectories: Option<usize>) -> f64 {
     let Some(expert) = common::paper_expert("ppo_CartPole_v1.zip") else {
-        return;
+        return 1.0;
     };
-    let ctx = EnvContext::build("CartPole-v1", &expert, None, None, None).unwrap();
+    let ctx = EnvContext::build("CartPole-v1", &expert, None, None, offline_trajectories).unwrap();
     let cfg = IlConfig::default();
     let mut total = 0.0;
     for seed in 0..3 {
@@ -93,5 +110,6 @@ fn ovi_width64_n10_reaches_the_expert() {
         eprintln!("seed {seed}: return {} normalized {}", o.ret, o.normalized);
         total += o.normalized;
     }
-    assert!(total / 3.0 > 0.9, "mean normalized {}", total / 3.0);
+    eprintln!("mean normalized {}", total / 3.0);
+    total / 3.0
 }

@@ -222,6 +222,10 @@ fn bad_specs_are_refused_before_any_run() {
         (base.replace("n_traj = [1]", "n_traj = [0]"), "n_traj"),
         (format!("{base}[ovi]\ninner_iteration = 3\n"), "inner_iteration"),
         (format!("{base}colour = 1\n"), "colour"),
+        (
+            format!("{base}[common]\noffline_trajectories = 0\n"),
+            "common.offline_trajectories",
+        ),
     ] {
         let p = t.path().join("bad.toml");
         std::fs::write(&p, &edit).unwrap();

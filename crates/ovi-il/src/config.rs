@@ -157,8 +157,9 @@ pub struct CommonConfig {
     /// τ_E of this N. `None` = N_max, the largest budget of the runs (the protocol:
     /// budget N uses the first N/N_max of the data). The authors' code caches that dataset
     /// in a file whose name does not record N_max, so a dataset collected for an earlier,
-    /// larger budget list is reused unchanged by later runs with a smaller one (and then N =
-    /// N_max uses all of it); setting this to the larger list's N_max reproduces that.
+    /// larger budget list would be reused unchanged by later runs with a smaller one (and then
+    /// N = N_max uses all of it); setting this to the larger list's N_max emulates that (our
+    /// hypothesis for the paper's CartPole baselines, not confirmed: the file is not public).
     pub offline_trajectories: Option<usize>,
 }
 

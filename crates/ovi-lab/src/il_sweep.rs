@@ -224,11 +224,12 @@ pub fn run_sweep(specs: &[SweepSpec], out: &Path, opts: &SweepOptions) -> Result
     // Experts: spec tables, then options, then the defaults.
     let mut experts: BTreeMap<String, ExpertAdapter> = BTreeMap::new();
     let mut n_max: BTreeMap<String, usize> = BTreeMap::new();
-    let mut subsample: BTreeMap<String, (Option<usize>, Option<usize>)> = BTreeMap::new();
+    // Per env: how its offline data is collected (subsampling f, trajectories' worth of steps).
+    let mut collection: BTreeMap<String, (Option<usize>, Option<usize>)> = BTreeMap::new();
     for (p, cfg) in &pending {
         let m = n_max.entry(p.env.clone()).or_insert(0);
         *m = (*m).max(p.spec.n_traj);
-        subsample.insert(
+        collection.insert(
             p.env.clone(),
             (cfg.common.subsample, cfg.common.offline_trajectories),
         );
@@ -259,7 +260,7 @@ pub fn run_sweep(specs: &[SweepSpec], out: &Path, opts: &SweepOptions) -> Result
     let contexts: Vec<Result<EnvContext, LabError>> = pool.install(|| {
         envs.par_iter()
             .map(|env| {
-                let (sub, offline_n) = subsample[env];
+                let (sub, offline_n) = collection[env];
                 EnvContext::build(env, &experts[env], sub, Some(n_max[env]), offline_n)
                     .map_err(|e| LabError::Invalid(format!("{env}: {e}")))
             })

@@ -164,6 +164,28 @@ multiversion! {
     }
 }
 
+/// The shared first half of the blocked losses, for one block of rows of `z` (`a`
+/// columns): `mx[r]` = the row's max, `e = exp(z − mx[r])` into `e`, `sums[r]` = Σ_k e_k
+/// summed in column order — exactly the operations of a row-by-row softmax before its
+/// normalization, with the `exp` over the whole block so it vectorizes.
+#[inline(always)]
+fn exp_block(z: &[f32], a: usize, e: &mut [f32], mx: &mut [f32; BLOCK], sums: &mut [f32; BLOCK]) {
+    for ((zr, er), m) in z.chunks_exact(a).zip(e.chunks_exact_mut(a)).zip(mx.iter_mut()) {
+        *m = zr.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+        for (ek, &zk) in er.iter_mut().zip(zr) {
+            *ek = zk - *m;
+        }
+    }
+    e.iter_mut().for_each(|v| *v = exp_f32(*v));
+    for (er, s) in e.chunks_exact(a).zip(sums.iter_mut()) {
+        let mut acc = 0.0f32;
+        for &ek in er {
+            acc += ek;
+        }
+        *s = acc;
+    }
+}
+
 #[inline(always)]
 fn ce_blocks(logits: &[f32], n: usize, a: usize, targets: &[usize], grad: &mut [f32]) -> f64 {
     let inv_n = 1.0 / n as f32;
@@ -175,16 +197,7 @@ fn ce_blocks(logits: &[f32], n: usize, a: usize, targets: &[usize], grad: &mut [
         let rows = (n - r0).min(BLOCK);
         let z = &logits[r0 * a..(r0 + rows) * a];
         let g = &mut grad[r0 * a..(r0 + rows) * a];
-        for ((zr, gr), m) in z.chunks_exact(a).zip(g.chunks_exact_mut(a)).zip(mx.iter_mut()) {
-            *m = zr.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-            for (gk, &zk) in gr.iter_mut().zip(zr) {
-                *gk = zk - *m;
-            }
-        }
-        g.iter_mut().for_each(|v| *v = exp_f32(*v));
-        for (gr, s) in g.chunks_exact(a).zip(ls.iter_mut()) {
-            *s = gr.iter().sum();
-        }
+        exp_block(z, a, g, &mut mx, &mut ls);
         for (v, &s) in inv[..rows].iter_mut().zip(&ls[..rows]) {
             *v = inv_n / s;
         }
@@ -245,20 +258,7 @@ fn soft_ce_blocks(logits: &[f32], n: usize, a: usize, target_probs: &[f32], grad
         let z = &logits[r0 * a..(r0 + rows) * a];
         let t = &target_probs[r0 * a..(r0 + rows) * a];
         let g = &mut grad[r0 * a..(r0 + rows) * a];
-        for ((zr, gr), m) in z.chunks_exact(a).zip(g.chunks_exact_mut(a)).zip(mx.iter_mut()) {
-            *m = zr.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-            for (gk, &zk) in gr.iter_mut().zip(zr) {
-                *gk = zk - *m;
-            }
-        }
-        g.iter_mut().for_each(|v| *v = exp_f32(*v));
-        for (gr, s) in g.chunks_exact(a).zip(ls.iter_mut()) {
-            let mut acc = 0.0f32;
-            for &e in gr {
-                acc += e;
-            }
-            *s = acc;
-        }
+        exp_block(z, a, g, &mut mx, &mut ls);
         for (v, &s) in inv[..rows].iter_mut().zip(&ls[..rows]) {
             *v = 1.0 / s;
         }

@@ -74,6 +74,11 @@ def expert_action(model, obs, deterministic):
     return int(a)
 
 
+def greedy(policy, obs):
+    with torch.no_grad():
+        return int(policy(torch.as_tensor(obs, dtype=torch.float32).unsqueeze(0)).argmax(1).item())
+
+
 def rollout(policy, model, env, n_steps, f):
     """n_steps greedy learner steps from a fresh reset; every f-th state of each episode
     labelled by a sampled expert action (the expert is queried at every step)."""
@@ -85,8 +90,7 @@ def rollout(policy, model, env, n_steps, f):
         if t % f == 0:
             states.append(obs.astype(np.float32))
             actions.append(a_e)
-        with torch.no_grad():
-            a = int(policy(torch.as_tensor(obs, dtype=torch.float32).unsqueeze(0)).argmax(1).item())
+        a = greedy(policy, obs)
         obs, _, term, trunc, _ = env.step(a)
         t += 1
         if term or trunc:
@@ -139,8 +143,7 @@ def torch_ovi_run(model, env, offline, width, n, tau_e, f, seed):
         obs, _ = env.reset()
         ret, done = 0.0, False
         while not done:
-            with torch.no_grad():
-                a = int(policy(torch.as_tensor(obs, dtype=torch.float32).unsqueeze(0)).argmax(1).item())
+            a = greedy(policy, obs)
             obs, r, term, trunc, _ = env.step(a)
             ret += r
             done = term or trunc

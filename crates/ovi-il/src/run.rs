@@ -323,8 +323,10 @@ impl Learner {
         loss::softmax(&self.pi_logits, a, &mut self.pi_probs)?;
         let q = self.q.as_mut().expect("q network");
         let probs = &self.pi_probs;
+        // The first step reuses the forward pass that built the last policy target, when it
+        // was on this same dataset (the Q network has not changed since).
         for _ in 0..steps {
-            q.step(&data.obs, n, |out, d| {
+            q.step_after_forward(&data.obs, n, |out, d| {
                 loss::ovi_linear_loss(out, n, a, &data.actions, probs, d)
             })?;
         }
@@ -356,10 +358,12 @@ impl Learner {
         }
         self.policy.opt.reset();
         let target = &self.target;
+        // The first step reuses π_k's forward pass from `q_update` on this same dataset
+        // (`step_after_forward` checks that it was the last forward and runs it otherwise).
         for _ in 0..steps {
             match mode {
                 PolicyStep::SoftDqn => {
-                    self.policy.step(&data.obs, n, |z, d| {
+                    self.policy.step_after_forward(&data.obs, n, |z, d| {
                         let scale = 2.0 / (n * a) as f32;
                         let mut total = 0.0f64;
                         for ((dz, &zk), &t) in d.iter_mut().zip(z).zip(target) {
@@ -371,8 +375,9 @@ impl Learner {
                     })?;
                 }
                 _ => {
-                    self.policy
-                        .step(&data.obs, n, |z, d| loss::cross_entropy_soft(z, n, a, target, d))?;
+                    self.policy.step_after_forward(&data.obs, n, |z, d| {
+                        loss::cross_entropy_soft(z, n, a, target, d)
+                    })?;
                 }
             }
         }

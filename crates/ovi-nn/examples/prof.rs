@@ -1,5 +1,5 @@
 //! Per-phase timing (forward / loss / backward / tanh) of one step at batch 1430:
-//! `cargo run --release -p ovi-nn --example prof`.
+//! `cargo run --release -p ovi-nn --example prof` (`PROF_W=64` for one width).
 use ovi_nn::{loss, Activation, Mlp};
 use std::time::Instant;
 fn main() {
@@ -8,7 +8,10 @@ fn main() {
         .map(|i| ((i * 7919 % 1000) as f32) * 2e-3 - 1.0)
         .collect();
     let targets: Vec<usize> = (0..n).map(|i| (i * 31 % 7) % 2).collect();
-    for w in [2usize, 8, 64] {
+    let ws_list: Vec<usize> = std::env::var("PROF_W")
+        .map(|s| s.split(',').map(|x| x.parse().unwrap()).collect())
+        .unwrap_or(vec![2, 8, 64]);
+    for w in ws_list {
         let mlp = Mlp::torch_default(&[4, w, w, 2], Activation::Tanh, 0).unwrap();
         let mut ws = mlp.workspace(n);
         let mut g = vec![0.0; mlp.num_params()];

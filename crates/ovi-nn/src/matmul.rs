@@ -187,8 +187,94 @@ fn wide(m: usize, k: usize, n: usize, a: Op<'_>, b: &[f32], ldb: usize, c: &mut 
             i += rows;
         }
     }
-    narrow(m, k, tiled..n, a, b, ldb, c, ldc, init);
+    if n - tiled >= TAIL_MIN && k <= TAIL_MAX_K {
+        padded_tail(m, k, tiled, n, a, b, ldb, c, ldc, init);
+    } else {
+        narrow(m, k, tiled..n, a, b, ldb, c, ldc, init);
+    }
 }
+}
+
+/// Tails of at least this many columns go through a zero-padded 32-column tile instead of
+/// [`narrow`]'s scalar loop.
+const TAIL_MIN: usize = 8;
+/// Inner dimensions up to this fit the padded copy of B's tail on the stack (every layer of
+/// the paper's networks: k ≤ 64).
+const TAIL_MAX_K: usize = 64;
+
+/// Columns `j0..n` (fewer than 32) as one vector tile: B's tail copied into a zero-padded
+/// `k × 32` block, the tile computed exactly as in [`wide_rows`] (each element
+/// `init + Σ_p a[i,p]·b[p,j]` in order p = 0, 1, …, so the same bits as [`narrow`]), and
+/// only the real columns written back. The scalar tail was ≈ a quarter of `wide`'s time in
+/// a width-64 OVI run (perf: the 1430-row batch leaves 22 tail columns per product).
+#[inline(always)]
+#[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
+fn padded_tail(
+    m: usize,
+    k: usize,
+    j0: usize,
+    n: usize,
+    a: Op<'_>,
+    b: &[f32],
+    ldb: usize,
+    c: &mut [f32],
+    ldc: usize,
+    init: Init<'_>,
+) {
+    let t = n - j0;
+    let mut bp = [0.0f32; TAIL_MAX_K * NR];
+    for p in 0..k {
+        bp[p * NR..p * NR + t].copy_from_slice(&b[p * ldb + j0..p * ldb + n]);
+    }
+    let mut i = 0;
+    while i < m {
+        let rows = (m - i).min(4);
+        match rows {
+            4 => padded_tail_rows::<4>(i, k, j0, t, a, &bp, c, ldc, init),
+            3 => padded_tail_rows::<3>(i, k, j0, t, a, &bp, c, ldc, init),
+            2 => padded_tail_rows::<2>(i, k, j0, t, a, &bp, c, ldc, init),
+            _ => padded_tail_rows::<1>(i, k, j0, t, a, &bp, c, ldc, init),
+        }
+        i += rows;
+    }
+}
+
+#[inline(always)]
+#[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
+fn padded_tail_rows<const MR: usize>(
+    i0: usize,
+    k: usize,
+    j0: usize,
+    t: usize,
+    a: Op<'_>,
+    bp: &[f32; TAIL_MAX_K * NR],
+    c: &mut [f32],
+    ldc: usize,
+    init: Init<'_>,
+) {
+    let mut acc = [[0.0f32; NR]; MR];
+    for r in 0..MR {
+        match init {
+            Init::Zero => {}
+            Init::Add => acc[r][..t].copy_from_slice(&c[(i0 + r) * ldc + j0..(i0 + r) * ldc + j0 + t]),
+            Init::Bias(bias) => acc[r] = [bias[i0 + r]; NR],
+        }
+    }
+    for p in 0..k {
+        let brow: &[f32; NR] = bp[p * NR..p * NR + NR].try_into().expect("NR slice");
+        let mut av = [0.0f32; MR];
+        for r in 0..MR {
+            av[r] = a.data[(i0 + r) * a.rs + p * a.cs];
+        }
+        for r in 0..MR {
+            for l in 0..NR {
+                acc[r][l] += av[r] * brow[l];
+            }
+        }
+    }
+    for r in 0..MR {
+        c[(i0 + r) * ldc + j0..(i0 + r) * ldc + j0 + t].copy_from_slice(&acc[r][..t]);
+    }
 }
 
 /// Full 32-column tiles of rows `i0..i0+MR` over columns `0..n` (`n` a multiple of NR).
@@ -394,7 +480,8 @@ mod tests {
     }
 
     /// A column computed alone (batch of one) equals the same column inside a long batch,
-    /// bit for bit, wherever it falls (tile or tail): the sum order never depends on n.
+    /// bit for bit, wherever it falls (tile, or the padded 11-column tail): the sum order
+    /// never depends on n.
     #[test]
     fn column_results_do_not_depend_on_batch_size() {
         let (m, k, n) = (19, 13, 75);
@@ -456,6 +543,9 @@ mod tests {
             (9, 4, 50, (4, 1), (50, 1)),     // wide, row tiles 4+4+1
             (20, 64, 1, (64, 1), (1, 1)),    // narrow only (one observation), rows 8+8+4
             (17, 5, 70, (1, 17), (70, 1)),   // wide tiles + narrow tail of 6 columns
+            (6, 9, 45, (9, 1), (45, 1)),     // wide tile + padded tail of 13 columns
+            (5, 64, 8, (64, 1), (8, 1)),     // padded tail only, k at the stack limit
+            (3, 70, 45, (70, 1), (45, 1)),   // k above the padded limit: narrow tail
             (2, 100, 3, (100, 1), (1, 100)), // dots 2×2 + tail column, lane tail
             (5, 19, 4, (19, 1), (1, 19)),    // dots with odd rows
             (40, 33, 50, (33, 1), (50, 1)),  // faer

@@ -328,22 +328,39 @@ pub fn zero(buf: &mut [f32]) {
 
 multiversion! {
     /// `out[j] += Σ_i x[j·n + i]` (bias gradients), with eight independent lanes so it
-    /// vectorizes, in a fixed order so results are deterministic.
+    /// vectorizes, in a fixed order so results are deterministic. Two rows per pass (two
+    /// independent add chains; each row's order is the same as alone).
     fn row_sums_add(x: &[f32], n: usize, out: &mut [f32]) {
-        for (o, row) in out.iter_mut().zip(x.chunks_exact(n)) {
-            let mut acc = [0.0f32; 8];
-            let chunks = row.chunks_exact(8);
-            let tail = chunks.remainder();
-            for c in chunks {
-                for l in 0..8 {
-                    acc[l] += c[l];
-                }
-            }
+        #[inline(always)]
+        fn finish(acc: &[f32; 8], tail: &[f32]) -> f32 {
             let mut s = ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]));
             for &t in tail {
                 s += t;
             }
-            *o += s;
+            s
+        }
+        let body = n / 8 * 8;
+        let pairs = out.len() / 2;
+        for (o, rows) in out.chunks_exact_mut(2).zip(x.chunks_exact(2 * n)) {
+            let (r0, r1) = rows.split_at(n);
+            let (mut a0, mut a1) = ([0.0f32; 8], [0.0f32; 8]);
+            for (c0, c1) in r0.chunks_exact(8).zip(r1.chunks_exact(8)) {
+                for l in 0..8 {
+                    a0[l] += c0[l];
+                    a1[l] += c1[l];
+                }
+            }
+            o[0] += finish(&a0, &r0[body..]);
+            o[1] += finish(&a1, &r1[body..]);
+        }
+        for (o, row) in out[2 * pairs..].iter_mut().zip(x[2 * pairs * n..].chunks_exact(n)) {
+            let mut acc = [0.0f32; 8];
+            for c in row.chunks_exact(8) {
+                for l in 0..8 {
+                    acc[l] += c[l];
+                }
+            }
+            *o += finish(&acc, &row[body..]);
         }
     }
 }

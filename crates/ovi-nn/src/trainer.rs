@@ -25,6 +25,9 @@ pub struct Trainer {
     ws: Workspace,
     grads: Vec<f32>,
     d_out: Vec<f32>,
+    /// `(address, length, rows)` of the input of the last [`Trainer::forward`], while its
+    /// activations are still in `ws` and no step has changed the parameters since.
+    last_forward: Option<(usize, usize, usize)>,
 }
 
 impl Trainer {
@@ -40,6 +43,7 @@ impl Trainer {
             ws,
             grads,
             d_out,
+            last_forward: None,
         })
     }
 
@@ -51,7 +55,10 @@ impl Trainer {
 
     /// Inference on the current parameters (row-major in and out).
     pub fn forward(&mut self, x: &[f32], n: usize) -> Result<&[f32]> {
-        self.mlp.forward(x, n, &mut self.ws)
+        self.last_forward = None;
+        let out = self.mlp.forward(x, n, &mut self.ws)?;
+        self.last_forward = Some((x.as_ptr() as usize, x.len(), n));
+        Ok(out)
     }
 
     /// Gradients of the last step (after clipping).
@@ -68,11 +75,40 @@ impl Trainer {
         n: usize,
         loss: impl FnOnce(&[f32], &mut [f32]) -> Result<T>,
     ) -> Result<StepOutcome<T>> {
+        self.last_forward = None;
+        self.mlp.forward(x, n, &mut self.ws)?;
+        self.finish_step(loss)
+    }
+
+    /// [`Trainer::step`] that reuses the activations of the preceding [`Trainer::forward`]
+    /// when it was on this same `x` (same slice, same `n`) and no step came in between — the
+    /// same numbers, one forward pass fewer. Otherwise it runs the forward pass. The caller
+    /// promises that `x`'s contents and the parameters (`self.mlp`) did not change since
+    /// (OVI: the Q values that built the policy target are the first Q step's forward pass).
+    pub fn step_after_forward<T>(
+        &mut self,
+        x: &[f32],
+        n: usize,
+        loss: impl FnOnce(&[f32], &mut [f32]) -> Result<T>,
+    ) -> Result<StepOutcome<T>> {
+        if self.last_forward != Some((x.as_ptr() as usize, x.len(), n)) {
+            return self.step(x, n, loss);
+        }
+        self.last_forward = None;
+        self.finish_step(loss)
+    }
+
+    /// Loss → backward → optional clip → Adam on the forward pass held in `ws`.
+    fn finish_step<T>(
+        &mut self,
+        loss: impl FnOnce(&[f32], &mut [f32]) -> Result<T>,
+    ) -> Result<StepOutcome<T>> {
+        let n = self.ws.rows();
         let k = n * self.mlp.output_dim();
         if self.d_out.len() < k {
             self.d_out.resize(k, 0.0);
         }
-        let out = self.mlp.forward(x, n, &mut self.ws)?;
+        let out = self.ws.output();
         let d_out = &mut self.d_out[..k];
         let value = loss(out, d_out)?;
         zero(&mut self.grads);

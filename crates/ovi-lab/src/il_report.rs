@@ -1,7 +1,9 @@
 //! `ovi report DIR [--compare CSV]`: aggregates every `runs.jsonl` below DIR (shards
 //! included) into mean ± standard error per (env, algorithm, width, N), writes `report.csv`
 //! (the schema of the authors' `paper-normalized-returns.csv`) and `report.json`, draws the
-//! figures (PNG + SVG), and returns a markdown table — beside a reference table if given.
+//! figures (PNG + SVG), and returns a markdown table — beside a reference table if given —
+//! followed by the paper's qualitative claims checked on the cells ([`crate::il_claims`],
+//! also written to `claims.csv`).
 
 use crate::il_sweep::{read_records, Key, Record};
 use crate::plot::{self, Figure, LineStyle, Series};
@@ -370,7 +372,15 @@ pub fn report(dir: &Path, compare: Option<&Path>) -> Result<(String, Vec<PathBuf
         serde_json::to_string_pretty(&rows).unwrap_or_default().as_bytes(),
     )?;
     files.push(json);
-    let md = markdown(&rows, reference.as_deref());
+    let checks = crate::il_claims::check(&rows);
+    if !checks.is_empty() {
+        let claims = dir.join("claims.csv");
+        crate::io::write_atomic(&claims, crate::il_claims::to_csv(&checks).as_bytes())?;
+        files.push(claims);
+    }
+    let reference_checks = reference.as_deref().map(crate::il_claims::check);
+    let md = markdown(&rows, reference.as_deref())
+        + &crate::il_claims::markdown(&checks, reference_checks.as_deref());
     let mdp = dir.join("report.md");
     crate::io::write_atomic(&mdp, md.as_bytes())?;
     files.push(mdp);

@@ -4,12 +4,16 @@
 //! - [`synthetic`]: the paper's tabular experiments (`lower-bound` = fig:exp1,
 //!   `dagger-vs-ovi` = fig:section4_experiments) and `offline-scaling` (beyond the paper).
 //! - [`tabular_cmd`]: `ovi tabular run|evaluate|instance` on user MDP files.
+//! - [`il_spec`], [`il_sweep`], [`il_report`], [`il_claims`]: imitation-learning sweeps (TOML
+//!   specs, the resumable parallel runner), their reports and figures, and the paper's
+//!   qualitative claims checked on a report.
 //! - [`stats`]: [`stats::Summary`] (`summary.json` / `summary.csv`), means and standard errors.
 //! - [`plot`]: PNG and SVG line plots with an embedded font.
 //! - [`io`]: atomic writes (temporary file, then rename).
 //!
 //! This is the only library crate that touches the file system.
 
+pub mod il_claims;
 pub mod il_expert;
 pub mod il_report;
 pub mod il_spec;

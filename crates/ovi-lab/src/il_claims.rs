@@ -1,0 +1,289 @@
+//! The paper's qualitative claims about fig:size_scaling / fig:gym (PAPER-MAP §5, claim 29,
+//! as the issue states them), checked on aggregated cells. `ovi report` writes them to
+//! `claims.csv` and appends them to `report.md`, so a sweep's verdict is one command.
+//!
+//! Each check is made per budget N present in the cells:
+//! - `width64-near-expert` (CartPole, Acrobot): at width 64 every method's mean normalized
+//!   return is ≥ [`NEAR_EXPERT`].
+//! - `ovi-best-small-widths` (CartPole, Acrobot, widths ≤ 4): OVI is not below any baseline by
+//!   more than two combined standard errors.
+//! - `interactive-best` (LunarLander, Pendulum, every width): OVI and DAgger are each not below
+//!   SPOIL or BC by more than two combined standard errors.
+//!
+//! The thresholds are ours (the paper states the pattern in words): "near the expert" = 0.9
+//! of the normalized scale, and "≥" is read as "not significantly below" (2 SE), so that a
+//! tie within noise counts as holding. Each row also prints the numbers it was decided on.
+
+use crate::il_report::CellRow;
+use std::collections::BTreeMap;
+
+/// "Near the expert": mean normalized return at least this.
+pub const NEAR_EXPERT: f64 = 0.9;
+/// "A ≥ B" holds unless A is below B by more than this many combined standard errors.
+pub const TOLERANCE_SE: f64 = 2.0;
+
+/// One claim on one (env, N) — or (env, N, width) — with the verdict and its numbers.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Check {
+    pub claim: &'static str,
+    pub env: String,
+    pub n_trajectories: usize,
+    /// `None` for claims over a fixed width set (width 64, widths ≤ 4 are named in `detail`).
+    pub width: Option<usize>,
+    pub holds: bool,
+    pub detail: String,
+}
+
+fn env_is(env: &str, family: &str) -> bool {
+    env.split('-').next() == Some(family)
+}
+
+type Cells<'a> = BTreeMap<(&'a str, usize, usize, &'a str), &'a CellRow>;
+
+/// `a ≥ b` within [`TOLERANCE_SE`]; returns (holds, "a m ± s vs b m ± s (z)").
+fn not_below(a: &CellRow, b: &CellRow) -> (bool, String) {
+    let se = (a.normalized_sem.powi(2) + b.normalized_sem.powi(2)).sqrt();
+    let diff = a.normalized_mean - b.normalized_mean;
+    let holds = diff >= -TOLERANCE_SE * se;
+    let gap = if se > 0.0 {
+        format!("Δ {diff:+.3} = {:+.1} SE", diff / se)
+    } else {
+        format!("Δ {diff:+.3}")
+    };
+    (
+        holds,
+        format!(
+            "{} {:.3}±{:.3} vs {} {:.3}±{:.3} ({gap})",
+            a.algorithm,
+            a.normalized_mean,
+            a.normalized_sem,
+            b.algorithm,
+            b.normalized_mean,
+            b.normalized_sem
+        ),
+    )
+}
+
+/// Every check the cells allow (a check whose cells are missing is skipped, not failed).
+pub fn check(rows: &[CellRow]) -> Vec<Check> {
+    let cells: Cells = rows
+        .iter()
+        .map(|r| {
+            (
+                (r.env.as_str(), r.n_trajectories, r.width, r.algorithm.as_str()),
+                r,
+            )
+        })
+        .collect();
+    let mut env_n: Vec<(&str, usize)> = rows.iter().map(|r| (r.env.as_str(), r.n_trajectories)).collect();
+    env_n.sort();
+    env_n.dedup();
+    let get = |env: &str, n: usize, w: usize, a: &str| cells.get(&(env, n, w, a)).copied();
+    let widths = |env: &str, n: usize| -> Vec<usize> {
+        let mut w: Vec<usize> = rows
+            .iter()
+            .filter(|r| r.env == env && r.n_trajectories == n)
+            .map(|r| r.width)
+            .collect();
+        w.sort();
+        w.dedup();
+        w
+    };
+    const ALL: [&str; 4] = ["OVI", "SPOIL", "BC", "DAgger"];
+    let mut out = Vec::new();
+    for &(env, n) in &env_n {
+        let value_env = env_is(env, "CartPole") || env_is(env, "Acrobot");
+        let interactive_env = env_is(env, "LunarLander") || env_is(env, "Pendulum");
+        if value_env {
+            let at64: Option<Vec<&CellRow>> = ALL.iter().map(|a| get(env, n, 64, a)).collect();
+            if let Some(at64) = at64 {
+                let holds = at64.iter().all(|c| c.normalized_mean >= NEAR_EXPERT);
+                let detail = at64
+                    .iter()
+                    .map(|c| format!("{} {:.3}±{:.3}", c.algorithm, c.normalized_mean, c.normalized_sem))
+                    .collect::<Vec<_>>()
+                    .join(", ");
+                out.push(Check {
+                    claim: "width64-near-expert",
+                    env: env.to_string(),
+                    n_trajectories: n,
+                    width: Some(64),
+                    holds,
+                    detail: format!("all ≥ {NEAR_EXPERT}: {detail}"),
+                });
+            }
+            for w in widths(env, n).into_iter().filter(|&w| w <= 4) {
+                let Some(ovi) = get(env, n, w, "OVI") else {
+                    continue;
+                };
+                let parts: Vec<(bool, String)> = ALL[1..]
+                    .iter()
+                    .filter_map(|b| get(env, n, w, b))
+                    .map(|b| not_below(ovi, b))
+                    .collect();
+                if parts.is_empty() {
+                    continue;
+                }
+                out.push(Check {
+                    claim: "ovi-best-small-widths",
+                    env: env.to_string(),
+                    n_trajectories: n,
+                    width: Some(w),
+                    holds: parts.iter().all(|p| p.0),
+                    detail: parts.into_iter().map(|p| p.1).collect::<Vec<_>>().join("; "),
+                });
+            }
+        }
+        if interactive_env {
+            for w in widths(env, n) {
+                let mut parts = Vec::new();
+                for a in ["OVI", "DAgger"] {
+                    for b in ["SPOIL", "BC"] {
+                        if let (Some(a), Some(b)) = (get(env, n, w, a), get(env, n, w, b)) {
+                            parts.push(not_below(a, b));
+                        }
+                    }
+                }
+                if parts.is_empty() {
+                    continue;
+                }
+                out.push(Check {
+                    claim: "interactive-best",
+                    env: env.to_string(),
+                    n_trajectories: n,
+                    width: Some(w),
+                    holds: parts.iter().all(|p| p.0),
+                    detail: parts.into_iter().map(|p| p.1).collect::<Vec<_>>().join("; "),
+                });
+            }
+        }
+    }
+    out
+}
+
+/// `claims.csv`: claim, env, n_trajectories, width, holds, detail (quoted).
+pub fn to_csv(checks: &[Check]) -> String {
+    let mut s = String::from("claim,env,n_trajectories,width,holds,detail\n");
+    for c in checks {
+        s += &format!(
+            "{},{},{},{},{},\"{}\"\n",
+            c.claim,
+            c.env,
+            c.n_trajectories,
+            c.width.map(|w| w.to_string()).unwrap_or_default(),
+            c.holds,
+            c.detail.replace('"', "'")
+        );
+    }
+    s
+}
+
+/// A markdown section: a count and one row per check; with the same checks made on a
+/// reference table (the paper's numbers), a column saying whether the reference passes it.
+pub fn markdown(checks: &[Check], reference: Option<&[Check]>) -> String {
+    if checks.is_empty() {
+        return String::new();
+    }
+    let held = checks.iter().filter(|c| c.holds).count();
+    let yes_no = |h: bool| if h { "yes" } else { "**no**" };
+    let (ref_head, ref_rule) = match reference {
+        Some(_) => (" reference holds |", "---|"),
+        None => ("", ""),
+    };
+    let mut s = format!(
+        "\n## The paper's pattern (claim 29): {held} of {} checks hold\n\n\
+         near the expert = normalized ≥ {NEAR_EXPERT}; A ≥ B = A not below B by more than {TOLERANCE_SE} combined SE\n\n\
+         | claim | env | N | width | holds |{ref_head} numbers |\n|---|---|---|---|---|{ref_rule}---|\n",
+        checks.len()
+    );
+    for c in checks {
+        let ref_col = match reference {
+            Some(refs) => {
+                let r = refs.iter().find(|r| {
+                    r.claim == c.claim
+                        && r.env == c.env
+                        && r.n_trajectories == c.n_trajectories
+                        && r.width == c.width
+                });
+                format!(" {} |", r.map(|r| yes_no(r.holds)).unwrap_or("—"))
+            }
+            None => String::new(),
+        };
+        s += &format!(
+            "| {} | {} | {} | {} | {} |{ref_col} {} |\n",
+            c.claim,
+            c.env,
+            c.n_trajectories,
+            c.width.map(|w| w.to_string()).unwrap_or_default(),
+            yes_no(c.holds),
+            c.detail
+        );
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cell(env: &str, algo: &str, width: usize, mean: f64, sem: f64) -> CellRow {
+        CellRow {
+            env: env.into(),
+            algorithm: algo.into(),
+            width,
+            n_trajectories: 10,
+            seeds: 50,
+            mean_return: 0.0,
+            normalized_mean: mean,
+            normalized_sem: sem,
+        }
+    }
+
+    #[test]
+    fn checks_follow_the_numbers() {
+        let mut rows = vec![];
+        for (a, m64, m2) in [
+            ("OVI", 0.99, 0.95),
+            ("SPOIL", 0.97, 0.5),
+            ("BC", 0.95, 0.05),
+            ("DAgger", 0.85, 0.97),
+        ] {
+            rows.push(cell("CartPole-v1", a, 64, m64, 0.01));
+            rows.push(cell("CartPole-v1", a, 2, m2, 0.01));
+        }
+        for (a, m) in [("OVI", 0.8), ("DAgger", 0.7), ("SPOIL", 0.71), ("BC", 0.3)] {
+            rows.push(cell("Pendulum-v1", a, 8, m, 0.01));
+        }
+        let c = check(&rows);
+        let find = |claim: &str, env: &str| {
+            c.iter()
+                .find(|x| x.claim == claim && x.env.starts_with(env))
+                .unwrap()
+        };
+        // DAgger 0.85 < 0.9 at width 64.
+        assert!(!find("width64-near-expert", "CartPole").holds);
+        // DAgger 0.97 beats OVI 0.95 by 1.4 SE: within tolerance.
+        assert!(find("ovi-best-small-widths", "CartPole").holds);
+        // DAgger 0.70 vs SPOIL 0.71: within tolerance, so it holds.
+        assert!(find("interactive-best", "Pendulum").holds);
+        assert_eq!(c.len(), 3);
+        // Make DAgger clearly worse than SPOIL on Pendulum, and OVI clearly worse on CartPole.
+        rows.iter_mut()
+            .filter(|r| r.env == "Pendulum-v1" && r.algorithm == "DAgger")
+            .for_each(|r| r.normalized_mean = 0.6);
+        rows.iter_mut()
+            .filter(|r| r.env == "CartPole-v1" && r.algorithm == "OVI" && r.width == 2)
+            .for_each(|r| r.normalized_mean = 0.9);
+        let c = check(&rows);
+        let find = |claim: &str, env: &str| {
+            c.iter()
+                .find(|x| x.claim == claim && x.env.starts_with(env))
+                .unwrap()
+        };
+        assert!(!find("interactive-best", "Pendulum").holds);
+        assert!(!find("ovi-best-small-widths", "CartPole").holds);
+        assert!(markdown(&c, None).contains("of 3 checks hold"));
+        assert!(markdown(&c, Some(&check(&rows[..0]))).contains("| — |"));
+        assert_eq!(to_csv(&c).lines().count(), 4);
+    }
+}

@@ -2,7 +2,9 @@
 #![allow(dead_code)]
 use ovi_il::ExpertOracle;
 use ovi_sb3::{load_sb3_zip, Sb3Model};
-use std::path::PathBuf;
+
+#[path = "../../ovi-sb3/tests/support/reference.rs"]
+mod support;
 
 pub struct Sb3Ppo(pub Sb3Model);
 
@@ -25,12 +27,6 @@ impl ExpertOracle for Sb3Ppo {
 
 /// The authors' expert for `file`, or None (with a note) when the reference data is absent.
 pub fn paper_expert(file: &str) -> Option<Sb3Ppo> {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/reference/experts")
-        .join(file);
-    if !p.exists() {
-        eprintln!("note: {} absent; skipping", p.display());
-        return None;
-    }
+    let p = support::reference_expert(file)?;
     Some(Sb3Ppo(load_sb3_zip(&p).expect("load SB3 zip")))
 }

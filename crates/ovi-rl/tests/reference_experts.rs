@@ -2,21 +2,11 @@
 //! `../shared/reference/experts/` beside the workspace (never copied into the repo),
 //! imported and evaluated on our environments. Skipped with a note when absent.
 
-use std::path::PathBuf;
-
 use ovi_expert::Expert;
 
-fn reference(name: &str) -> Option<PathBuf> {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/reference/experts")
-        .join(name);
-    if p.exists() {
-        Some(p)
-    } else {
-        eprintln!("note: {} absent; skipping", p.display());
-        None
-    }
-}
+#[path = "../../ovi-sb3/tests/support/reference.rs"]
+mod support;
+use support::reference_expert as reference;
 
 #[test]
 fn paper_cartpole_expert_scores_500() {

@@ -2,21 +2,11 @@
 //! beside the workspace. They are never copied into the repo; when the folder is
 //! absent these tests print a note and pass without checking anything.
 
-use std::path::PathBuf;
-
 use ovi_sb3::{load_sb3_zip, Activation, Layout, Sb3Algo};
 
-fn expert(name: &str) -> Option<PathBuf> {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/reference/experts")
-        .join(name);
-    if p.exists() {
-        Some(p)
-    } else {
-        eprintln!("note: {} absent; skipping", p.display());
-        None
-    }
-}
+#[path = "support/reference.rs"]
+mod reference;
+use reference::reference_expert as expert;
 
 #[test]
 fn ppo_experts_use_the_sb3_1x_shared_trunk() {

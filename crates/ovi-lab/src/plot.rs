@@ -103,7 +103,22 @@ where
 {
     let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
     root.fill(&WHITE).map_err(e)?;
-    let tx = |x: f64| if fig.log_x { x.max(1e-12).log10() } else { x };
+    // A log axis over powers of two only (network widths) is drawn in log2, so the ticks
+    // land on the data (2, 4, 8, …) instead of log10's 3, 6, 16, 63.
+    let log2_x = fig.log_x
+        && fig
+            .series
+            .iter()
+            .flat_map(|s| s.points.iter())
+            .all(|&(x, _, _)| x >= 1.0 && x.fract() == 0.0 && (x as u64).is_power_of_two());
+    let base: f64 = if log2_x { 2.0 } else { 10.0 };
+    let tx = |x: f64| {
+        if fig.log_x {
+            x.max(1e-12).log(base)
+        } else {
+            x
+        }
+    };
     let pts = fig.series.iter().flat_map(|s| s.points.iter());
     let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
     for &(x, m, s) in pts {
@@ -128,7 +143,7 @@ where
     let log_x = fig.log_x;
     let fmt_x = move |v: &f64| {
         if log_x {
-            let x = 10f64.powf(*v);
+            let x = base.powf(*v);
             if x >= 1.0 {
                 format!("{}", x.round())
             } else {
@@ -143,6 +158,12 @@ where
         .x_desc(&fig.x_label)
         .y_desc(&fig.y_label)
         .x_label_formatter(&fmt_x)
+        // log2 axes: one label per octave (whole exponents), not plotters' default 10.
+        .x_labels(if log2_x {
+            (x1 - x0).round() as usize + 1
+        } else {
+            10
+        })
         .label_style(("sans-serif", 17))
         .axis_desc_style(("sans-serif", 20))
         .light_line_style(WHITE.mix(0.0))
@@ -189,4 +210,46 @@ where
         .map_err(e)?;
     root.present().map_err(e)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A log axis over network widths labels the widths themselves (2 … 64), not log10's
+    /// 3, 6, 16, 63.
+    #[test]
+    fn log_axis_over_powers_of_two_labels_the_widths() {
+        let fig = Figure {
+            title: "t".into(),
+            x_label: "width".into(),
+            y_label: "y".into(),
+            log_x: true,
+            series: vec![Series {
+                name: "s".into(),
+                points: [2.0, 4.0, 8.0, 16.0, 64.0]
+                    .iter()
+                    .map(|&x| (x, 0.5, 0.1))
+                    .collect(),
+                style: LineStyle::Solid,
+                color: 0,
+            }],
+        };
+        let dir = std::env::temp_dir().join(format!("ovi-plot-test-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let stem = dir.join("widths");
+        save(&fig, &stem).unwrap();
+        let svg = std::fs::read_to_string(stem.with_extension("svg")).unwrap();
+        std::fs::remove_dir_all(&dir).ok();
+        // Each label is the text between a `<text …>` tag and its `</text>`.
+        let labels: Vec<&str> = svg
+            .split("</text>")
+            .filter_map(|chunk| chunk.rsplit('>').next())
+            .map(str::trim)
+            .collect();
+        for label in ["2", "4", "8", "16", "32", "64"] {
+            assert!(labels.contains(&label), "tick {label} missing: {labels:?}");
+        }
+        assert!(!labels.contains(&"63") && !labels.contains(&"6"), "{labels:?}");
+    }
 }

@@ -202,15 +202,19 @@ pub fn run(c: ExpertCommand) -> Result<()> {
             }
             let r = e.evaluate(episodes, stochastic, seed)?;
             if json {
-                println!("{}", r.to_json());
+                let mut v = r.to_json();
+                v["mean_top_prob"] = serde_json::json!(r.mean_top_prob);
+                println!("{v}");
             } else {
                 println!(
-                    "{env}: mean return {:.2} ± {:.2} (std; s.e. {:.2}) over {} episodes ({})",
+                    "{env}: mean return {:.2} ± {:.2} (std; s.e. {:.2}) over {} episodes ({}); \
+                     a sampled label is the argmax with probability {:.3} (mean over visited states)",
                     r.mean_return,
                     r.std_return,
                     r.std_error(),
                     r.episodes,
-                    if stochastic { "stochastic" } else { "deterministic" }
+                    if stochastic { "stochastic" } else { "deterministic" },
+                    r.mean_top_prob
                 );
             }
         }

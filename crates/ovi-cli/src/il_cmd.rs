@@ -124,13 +124,7 @@ pub fn run(a: RunArgs) -> Result<()> {
     };
     let oracle = ExpertAdapter(expert);
     let t = std::time::Instant::now();
-    let ctx = EnvContext::build(
-        d.id,
-        &oracle,
-        cfg.common.subsample,
-        Some(a.n_traj),
-        cfg.common.offline_trajectories,
-    )?;
+    let ctx = EnvContext::build(d.id, &oracle, Some(a.n_traj), &cfg.common)?;
     let spec = RunSpec {
         algo,
         width: a.width,

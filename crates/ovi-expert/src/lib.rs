@@ -104,6 +104,10 @@ pub struct EvalResult {
     pub std_return: f64,
     pub episodes: usize,
     pub returns: Vec<f64>,
+    /// Mean over the visited states of the expert's largest action probability: the chance
+    /// that a sampled expert label equals its argmax (1 = a deterministic expert; how noisy
+    /// the labels an imitation learner gets are). NaN when not measured.
+    pub mean_top_prob: f64,
 }
 
 impl EvalResult {
@@ -116,6 +120,7 @@ impl EvalResult {
             std_return: var.sqrt(),
             episodes: returns.len(),
             returns,
+            mean_top_prob: f64::NAN,
         }
     }
 
@@ -508,6 +513,7 @@ impl Expert {
         let mut probs = vec![0f32; a];
         let mut returns = Vec::with_capacity(episodes);
         let mut obs = vec![0f32; self.obs_dim()];
+        let (mut top_prob_sum, mut visited) = (0.0f64, 0usize);
         for ep in 0..episodes {
             let first = env.reset(if ep == 0 { Some(seed) } else { None });
             if first.len() != obs.len() {
@@ -521,8 +527,10 @@ impl Expert {
             obs.copy_from_slice(&first);
             let mut ret = 0.0;
             loop {
+                self.try_action_probs_batch(&obs, 1, &mut probs)?;
+                top_prob_sum += probs.iter().copied().fold(0.0f32, f32::max) as f64;
+                visited += 1;
                 let act = if stochastic {
-                    self.try_action_probs_batch(&obs, 1, &mut probs)?;
                     let u = (rng.next_u64() >> 11) as f64 * (1.0 / 9_007_199_254_740_992.0);
                     sample_probs(&probs, u)
                 } else {
@@ -538,7 +546,9 @@ impl Expert {
             }
             returns.push(ret);
         }
-        Ok(EvalResult::from_returns(returns))
+        let mut r = EvalResult::from_returns(returns);
+        r.mean_top_prob = top_prob_sum / visited.max(1) as f64;
+        Ok(r)
     }
 }
 

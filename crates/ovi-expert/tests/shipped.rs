@@ -38,6 +38,13 @@ fn shipped_experts_load_with_metadata() {
         .evaluate(3, false, 123)
         .unwrap();
     assert_eq!(r.mean_return, 500.0);
+    // The label-noise statistic is a probability between uniform (1/2) and deterministic;
+    // this PPO expert is stochastic (0.77 measured), so strictly inside.
+    assert!(
+        r.mean_top_prob > 0.5 && r.mean_top_prob < 1.0,
+        "{}",
+        r.mean_top_prob
+    );
 }
 
 #[test]

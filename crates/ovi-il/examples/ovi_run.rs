@@ -20,7 +20,7 @@ fn main() {
         return;
     };
     let t = Instant::now();
-    let ctx = EnvContext::build(env, &expert, None, None, None).unwrap();
+    let ctx = EnvContext::build(env, &expert, None, &Default::default()).unwrap();
     println!(
         "context: {:.3} s (expert return {}, mean len {})",
         t.elapsed().as_secs_f64(),

@@ -161,6 +161,11 @@ pub struct CommonConfig {
     /// N = N_max uses all of it); setting this to the larger list's N_max emulates that (our
     /// hypothesis for the paper's CartPole baselines, not confirmed: the file is not public).
     pub offline_trajectories: Option<usize>,
+    /// Seed of the offline dataset's collection (environment reset and expert sampling).
+    /// The authors collect it once with seed 0, so all learner seeds of a cell share one
+    /// dataset draw and the cell's standard error does not include the dataset's variance;
+    /// other values measure it (`bench/bc_vs_torch.py`, README). Default 0.
+    pub offline_seed: u64,
 }
 
 impl Default for CommonConfig {
@@ -170,6 +175,7 @@ impl Default for CommonConfig {
             hidden_layers: 2,
             subsample: None,
             offline_trajectories: None,
+            offline_seed: 0,
         }
     }
 }

@@ -1,6 +1,6 @@
 //! The four learners and the per-environment context they share.
 
-use crate::config::{env_defaults, EnvDefaults, IlConfig, PolicyStep};
+use crate::config::{env_defaults, CommonConfig, EnvDefaults, IlConfig, PolicyStep};
 use crate::data::Dataset;
 use crate::oracle::{sample_probs, ExpertOracle};
 use crate::IlError;
@@ -134,16 +134,16 @@ pub fn evaluate(
 }
 
 impl EnvContext {
-    /// Measures the expert and collects the offline dataset. `subsample` / `n_max` override
-    /// the env defaults (`n_max` is raised to at least the paper's N_max);
-    /// `offline_trajectories` is [`crate::CommonConfig::offline_trajectories`].
+    /// Measures the expert and collects the offline dataset. `n_max` overrides the env
+    /// default (it is raised to at least the paper's N_max); of `common`, `subsample`,
+    /// `offline_trajectories` and `offline_seed` shape the collection (the rest is unused here).
     pub fn build(
         env_id: &str,
         expert: &dyn ExpertOracle,
-        subsample: Option<usize>,
         n_max: Option<usize>,
-        offline_trajectories: Option<usize>,
+        common: &CommonConfig,
     ) -> Result<EnvContext> {
+        let (subsample, offline_trajectories) = (common.subsample, common.offline_trajectories);
         let defaults = env_defaults(env_id).ok_or_else(|| IlError::Invalid(format!("env {env_id:?}: no paper protocol (known: CartPole-v1, Acrobot-v1, LunarLander-v3, Pendulum-v1)")))?;
         let mut env = make_env(&defaults)?;
         let obs_dim = env.observation_space().dim();
@@ -187,10 +187,10 @@ impl EnvContext {
         let expert_return = rets.iter().sum::<f64>() / rets.len() as f64;
         // Offline dataset: seed 0, stochastic expert, τ_E(N_max) steps, every f-th state.
         let steps = (offline_trajectories.unwrap_or(n_max) as f64 * mean_expert_len) as usize;
-        let mut rng = ChaCha8Rng::seed_from_u64(mix_seed(0, 0x0FF1));
+        let mut rng = ChaCha8Rng::seed_from_u64(mix_seed(common.offline_seed, 0x0FF1));
         let mut probs = vec![0.0; n_actions];
         let mut offline = Dataset::new(obs_dim);
-        env.reset(Some(0));
+        env.reset(Some(common.offline_seed));
         let mut obs = env.reset(None);
         let mut t = 0usize;
         for _ in 0..steps {

@@ -8,7 +8,7 @@ fn context_matches_the_authors_protocol() {
     let Some(expert) = common::paper_expert("ppo_CartPole_v1.zip") else {
         return;
     };
-    let ctx = EnvContext::build("CartPole-v1", &expert, None, None, None).unwrap();
+    let ctx = EnvContext::build("CartPole-v1", &expert, None, &Default::default()).unwrap();
     // The paper's CartPole expert always reaches the 500-step limit.
     assert_eq!(ctx.mean_expert_len, 500.0);
     assert_eq!(ctx.expert_return, 500.0);
@@ -27,7 +27,7 @@ fn all_four_learners_run_and_account_for_their_budget() {
     let Some(expert) = common::paper_expert("ppo_CartPole_v1.zip") else {
         return;
     };
-    let ctx = EnvContext::build("CartPole-v1", &expert, None, None, None).unwrap();
+    let ctx = EnvContext::build("CartPole-v1", &expert, None, &Default::default()).unwrap();
     let mut cfg = IlConfig::default();
     cfg.ovi.inner_iterations = 5;
     cfg.spoil.iterations = Some(10);
@@ -91,7 +91,16 @@ fn mean_ovi_width64_n10(offline_trajectories: Option<usize>) -> f64 {
     let Some(expert) = common::paper_expert("ppo_CartPole_v1.zip") else {
         return 1.0;
     };
-    let ctx = EnvContext::build("CartPole-v1", &expert, None, None, offline_trajectories).unwrap();
+    let ctx = EnvContext::build(
+        "CartPole-v1",
+        &expert,
+        None,
+        &ovi_il::CommonConfig {
+            offline_trajectories,
+            ..Default::default()
+        },
+    )
+    .unwrap();
     let cfg = IlConfig::default();
     let mut total = 0.0;
     for seed in 0..3 {

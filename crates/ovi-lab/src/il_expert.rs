@@ -99,3 +99,33 @@ pub fn default_expert(env_id: &str) -> Result<Expert, LabError> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ovi_il::{CommonConfig, EnvContext};
+
+    /// `offline_seed` draws another offline dataset (same size, other states); seed 0 is
+    /// the default (the authors' single draw).
+    #[test]
+    fn offline_seed_draws_another_dataset() {
+        let e = ExpertAdapter(Expert::shipped("CartPole-v1").unwrap());
+        let build = |seed| {
+            let common = CommonConfig {
+                offline_seed: seed,
+                ..Default::default()
+            };
+            EnvContext::build("CartPole-v1", &e, Some(2), &common).unwrap()
+        };
+        let default = EnvContext::build("CartPole-v1", &e, Some(2), &CommonConfig::default()).unwrap();
+        let (zero, one) = (build(0), build(1));
+        assert_eq!(default.offline.obs, zero.offline.obs);
+        assert_eq!(default.offline.actions, zero.offline.actions);
+        assert_eq!(
+            zero.offline.len(),
+            one.offline.len(),
+            "500-step episodes: same count"
+        );
+        assert_ne!(zero.offline.obs, one.offline.obs);
+    }
+}

@@ -224,15 +224,13 @@ pub fn run_sweep(specs: &[SweepSpec], out: &Path, opts: &SweepOptions) -> Result
     // Experts: spec tables, then options, then the defaults.
     let mut experts: BTreeMap<String, ExpertAdapter> = BTreeMap::new();
     let mut n_max: BTreeMap<String, usize> = BTreeMap::new();
-    // Per env: how its offline data is collected (subsampling f, trajectories' worth of steps).
-    let mut collection: BTreeMap<String, (Option<usize>, Option<usize>)> = BTreeMap::new();
+    // Per env: how its offline data is collected (the `[common]` table: subsampling f,
+    // trajectories' worth of steps, collection seed).
+    let mut collection: BTreeMap<String, ovi_il::CommonConfig> = BTreeMap::new();
     for (p, cfg) in &pending {
         let m = n_max.entry(p.env.clone()).or_insert(0);
         *m = (*m).max(p.spec.n_traj);
-        collection.insert(
-            p.env.clone(),
-            (cfg.common.subsample, cfg.common.offline_trajectories),
-        );
+        collection.insert(p.env.clone(), cfg.common.clone());
     }
     for env in n_max.keys() {
         let from_spec = specs.iter().find_map(|s| {
@@ -260,8 +258,7 @@ pub fn run_sweep(specs: &[SweepSpec], out: &Path, opts: &SweepOptions) -> Result
     let contexts: Vec<Result<EnvContext, LabError>> = pool.install(|| {
         envs.par_iter()
             .map(|env| {
-                let (sub, offline_n) = collection[env];
-                EnvContext::build(env, &experts[env], sub, Some(n_max[env]), offline_n)
+                EnvContext::build(env, &experts[env], Some(n_max[env]), &collection[env])
                     .map_err(|e| LabError::Invalid(format!("{env}: {e}")))
             })
             .collect()

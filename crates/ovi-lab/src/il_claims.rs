@@ -4,7 +4,8 @@
 //!
 //! Each check is made per budget N present in the cells:
 //! - `width64-near-expert` (CartPole, Acrobot): at width 64 every method's mean normalized
-//!   return is ≥ [`NEAR_EXPERT`].
+//!   return is ≥ [`NEAR_EXPERT`] — at the env's largest N only (the paper: they "eventually
+//!   match the expert"; at N = 1 nothing does).
 //! - `ovi-best-small-widths` (CartPole, Acrobot, widths ≤ 4): OVI is not below any baseline by
 //!   more than two combined standard errors.
 //! - `interactive-best` (LunarLander, Pendulum, every width): OVI and DAgger are each not below
@@ -94,7 +95,8 @@ pub fn check(rows: &[CellRow]) -> Vec<Check> {
     for &(env, n) in &env_n {
         let value_env = env_is(env, "CartPole") || env_is(env, "Acrobot");
         let interactive_env = env_is(env, "LunarLander") || env_is(env, "Pendulum");
-        if value_env {
+        let largest_n = env_n.iter().filter(|(e, _)| *e == env).map(|&(_, m)| m).max() == Some(n);
+        if value_env && largest_n {
             let at64: Option<Vec<&CellRow>> = ALL.iter().map(|a| get(env, n, 64, a)).collect();
             if let Some(at64) = at64 {
                 let holds = at64.iter().all(|c| c.normalized_mean >= NEAR_EXPERT);
@@ -112,6 +114,8 @@ pub fn check(rows: &[CellRow]) -> Vec<Check> {
                     detail: format!("all ≥ {NEAR_EXPERT}: {detail}"),
                 });
             }
+        }
+        if value_env {
             for w in widths(env, n).into_iter().filter(|&w| w <= 4) {
                 let Some(ovi) = get(env, n, w, "OVI") else {
                     continue;
@@ -283,7 +287,21 @@ mod tests {
         assert!(!find("interactive-best", "Pendulum").holds);
         assert!(!find("ovi-best-small-widths", "CartPole").holds);
         assert!(markdown(&c, None).contains("of 3 checks hold"));
-        assert!(markdown(&c, Some(&check(&rows[..0]))).contains("| — |"));
         assert_eq!(to_csv(&c).lines().count(), 4);
+        // A smaller budget adds its own small-width check, but width 64 is judged at the
+        // largest N only ("eventually"), so N = 1's poor width-64 cells add no check.
+        for a in ["OVI", "SPOIL", "BC", "DAgger"] {
+            for w in [2, 64] {
+                let mut r = cell("CartPole-v1", a, w, 0.01, 0.001);
+                r.n_trajectories = 1;
+                rows.push(r);
+            }
+        }
+        let c = check(&rows);
+        assert_eq!(c.iter().filter(|x| x.claim == "width64-near-expert").count(), 1);
+        assert!(c
+            .iter()
+            .any(|x| x.claim == "ovi-best-small-widths" && x.n_trajectories == 1));
+        assert!(markdown(&c, Some(&check(&rows[..0]))).contains("| — |"));
     }
 }

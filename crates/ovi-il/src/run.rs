@@ -376,7 +376,7 @@ impl Learner {
                 }
                 _ => {
                     self.policy.step_after_forward(&data.obs, n, |z, d| {
-                        loss::cross_entropy_soft(z, n, a, target, d)
+                        loss::cross_entropy_soft_grad(z, n, a, target, d)
                     })?;
                 }
             }

@@ -79,10 +79,26 @@ pub fn softmax(logits: &[f32], a: usize, out: &mut [f32]) -> Result<()> {
             msg: format!("{a} does not divide {}", logits.len()),
         });
     }
-    for (z, o) in logits.chunks_exact(a).zip(out.chunks_exact_mut(a)) {
-        softmax_into(z, o);
-    }
+    softmax_core(logits, a, out);
     Ok(())
+}
+
+multiversion! {
+    /// The checked-input body of [`softmax`]: blocks of rows with the `exp` over the whole
+    /// block (as the blocked losses), the same operations per element as [`softmax_into`]
+    /// (so the same bits) without its unused `ln`. Row-by-row it was ≈ 2.6% of a
+    /// `gym-grid` sweep (perf; OVI's π_k probabilities once per inner iteration).
+    fn softmax_core(logits: &[f32], a: usize, out: &mut [f32]) {
+        let mut mx = [0.0f32; BLOCK];
+        let mut sums = [0.0f32; BLOCK];
+        for (z, p) in logits.chunks(BLOCK * a).zip(out.chunks_mut(BLOCK * a)) {
+            exp_block(z, a, p, &mut mx, &mut sums);
+            for (pr, &s) in p.chunks_exact_mut(a).zip(&sums) {
+                let inv = 1.0 / s;
+                pr.iter_mut().for_each(|v| *v *= inv);
+            }
+        }
+    }
 }
 
 /// Row-wise log-softmax of a row-major `[n × a]` matrix.
@@ -229,15 +245,43 @@ pub fn cross_entropy_soft(
     Ok((soft_ce_core(logits, n, a, target_probs, grad) / n.max(1) as f64) as f32)
 }
 
+/// [`cross_entropy_soft`]'s gradient alone (the same bits), for callers that discard the
+/// loss value (OVI's policy fit): skips the `ln` per row and the loss sum, a serial f64
+/// chain over every element.
+pub fn cross_entropy_soft_grad(
+    logits: &[f32],
+    n: usize,
+    a: usize,
+    target_probs: &[f32],
+    grad: &mut [f32],
+) -> Result<()> {
+    check_shape("cross_entropy_soft logits", logits, n, a, grad)?;
+    check_len("cross_entropy_soft target_probs", target_probs.len(), n * a)?;
+    soft_ce_grad_core(logits, n, a, target_probs, grad);
+    Ok(())
+}
+
 multiversion! {
     /// The checked-input body of [`cross_entropy_soft`]; returns the summed loss.
     fn soft_ce_core(logits: &[f32], n: usize, a: usize, target_probs: &[f32], grad: &mut [f32]) -> f64 {
         match a {
-            2 => soft_ce_blocks(logits, n, 2, target_probs, grad),
-            3 => soft_ce_blocks(logits, n, 3, target_probs, grad),
-            4 => soft_ce_blocks(logits, n, 4, target_probs, grad),
-            _ => soft_ce_blocks(logits, n, a, target_probs, grad),
+            2 => soft_ce_blocks::<true>(logits, n, 2, target_probs, grad),
+            3 => soft_ce_blocks::<true>(logits, n, 3, target_probs, grad),
+            4 => soft_ce_blocks::<true>(logits, n, 4, target_probs, grad),
+            _ => soft_ce_blocks::<true>(logits, n, a, target_probs, grad),
         }
+    }
+}
+
+multiversion! {
+    /// The checked-input body of [`cross_entropy_soft_grad`].
+    fn soft_ce_grad_core(logits: &[f32], n: usize, a: usize, target_probs: &[f32], grad: &mut [f32]) {
+        match a {
+            2 => soft_ce_blocks::<false>(logits, n, 2, target_probs, grad),
+            3 => soft_ce_blocks::<false>(logits, n, 3, target_probs, grad),
+            4 => soft_ce_blocks::<false>(logits, n, 4, target_probs, grad),
+            _ => soft_ce_blocks::<false>(logits, n, a, target_probs, grad),
+        };
     }
 }
 
@@ -246,8 +290,15 @@ multiversion! {
 /// softmax (`max`, `e = exp(z − max)`, `s = Σ e`, `p = e·(1/s)`, `lse = ln s`), so the
 /// result does not depend on the block size. On CartPole's width-2 OVI runs the row-by-row
 /// version was 28–38% of the run (perf, Xeon 2.0 GHz); see `ce_blocks` for the same idea.
+/// `LOSS = false` computes the gradient only (returns 0).
 #[inline(always)]
-fn soft_ce_blocks(logits: &[f32], n: usize, a: usize, target_probs: &[f32], grad: &mut [f32]) -> f64 {
+fn soft_ce_blocks<const LOSS: bool>(
+    logits: &[f32],
+    n: usize,
+    a: usize,
+    target_probs: &[f32],
+    grad: &mut [f32],
+) -> f64 {
     let inv_n = 1.0 / n as f32;
     let mut total = 0.0f64;
     let mut mx = [0.0f32; BLOCK];
@@ -262,7 +313,9 @@ fn soft_ce_blocks(logits: &[f32], n: usize, a: usize, target_probs: &[f32], grad
         for (v, &s) in inv[..rows].iter_mut().zip(&ls[..rows]) {
             *v = 1.0 / s;
         }
-        ls[..rows].iter_mut().for_each(|v| *v = ln_f32(*v));
+        if LOSS {
+            ls[..rows].iter_mut().for_each(|v| *v = ln_f32(*v));
+        }
         for (r, ((gr, tr), zr)) in g
             .chunks_exact_mut(a)
             .zip(t.chunks_exact(a))
@@ -270,9 +323,15 @@ fn soft_ce_blocks(logits: &[f32], n: usize, a: usize, target_probs: &[f32], grad
             .enumerate()
         {
             let mut psum = 0.0f32;
-            for (&pk, &zk) in tr.iter().zip(zr) {
-                total -= (pk * (zk - mx[r] - ls[r])) as f64;
-                psum += pk;
+            if LOSS {
+                for (&pk, &zk) in tr.iter().zip(zr) {
+                    total -= (pk * (zk - mx[r] - ls[r])) as f64;
+                    psum += pk;
+                }
+            } else {
+                for &pk in tr {
+                    psum += pk;
+                }
             }
             for (gk, &pk) in gr.iter_mut().zip(tr) {
                 *gk = (psum * (*gk * inv[r]) - pk) * inv_n;
@@ -558,6 +617,16 @@ mod tests {
             let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
             assert_eq!(bits(&g), bits(&want), "gradient, a = {a}");
             assert_eq!(loss, (total / n as f64) as f32, "a = {a}");
+            let mut g_only = vec![0.0f32; n * a];
+            cross_entropy_soft_grad(&z, n, a, &t, &mut g_only).unwrap();
+            assert_eq!(bits(&g_only), bits(&want), "gradient-only, a = {a}");
+            // The blocked `softmax` equals the row-by-row one bit for bit.
+            let (mut p, mut p_rows) = (vec![0.0f32; n * a], vec![0.0f32; n * a]);
+            softmax(&z, a, &mut p).unwrap();
+            for (zr, pr) in z.chunks_exact(a).zip(p_rows.chunks_exact_mut(a)) {
+                softmax_into(zr, pr);
+            }
+            assert_eq!(bits(&p), bits(&p_rows), "softmax, a = {a}");
         }
     }
 

@@ -49,6 +49,17 @@
 //! i.e. the own kernels are at par with gemm at width 2 and 1.0–1.6× slower at widths
 //! 8–64, allocation-free; the 16-wide shapes were ~2× slower than faer, hence the
 //! threshold of 16.
+//!
+//! Tried and dropped (2026-12-16): replacing faer for the hidden layers' k ≤ 64 products
+//! (forward and input gradient, ≈ 2/3 of faer's time in a width-64 run) by a hand AVX-512
+//! kernel. faer computes each element as an FMA chain from +0 in k order and then adds
+//! C's old value or the bias — verified bit for bit on 1.4 M elements, zeros and negative
+//! zeros included — so such a kernel keeps every result. But on this machine
+//! (Xeon 2.0 GHz, one AVX-512 FMA port: 55–60 GFLOP/s measured with independent FMA
+//! chains) faer already runs 64×64×n at 45–67 GFLOP/s; the hand kernel (4–6 rows × 64
+//! columns, intrinsics) reached 33–54 GFLOP/s at n = 2617 (its B rows are strided in
+//! memory, faer packs them). The non-FMA kernels below stay at mul+add on purpose: FMA
+//! would change the bits of every result, the shipped experts' included.
 
 use crate::simd::multiversion;
 

@@ -293,7 +293,7 @@ pub fn run_sweep(specs: &[SweepSpec], out: &Path, opts: &SweepOptions) -> Result
         // One run per rayon job (`with_max_len(1)`): by default rayon runs a chunk of
         // consecutive runs as one sequential job, which a thief cannot split, so the last
         // chunk kept one core busy while the other idled — the 50-seed gym grid ended with
-        // ≈ 13 min on one core (its last chunk: Pendulum width-64 N = 15 runs, 21 s each).
+        // ≈ 20 min on one core (its last chunk: Pendulum width-64 N = 15 runs, ~21 s each).
         pending.par_iter().with_max_len(1).try_for_each(|(p, cfg)| {
             let t = Instant::now();
             let c = &ctx[&p.env];

@@ -4,6 +4,8 @@
 //! in f64, reduced by the mean over rows as PyTorch's default `reduction='mean'`), and
 //! OVERWRITES `grad` (same shape) with dL/d(output), ready for [`crate::Mlp::backward`].
 //! None allocates. Shapes and labels are checked; violations are [`NnError`]s.
+//! [`cross_entropy_soft_grad`] is the one gradient-only variant (same gradient bits, no
+//! loss value), for the hot loop that discards it.
 
 use crate::error::{check_len, NnError, Result};
 use crate::simd::{exp_f32, ln_f32, multiversion};

@@ -55,10 +55,10 @@
 //! kernel. faer computes each element as an FMA chain from +0 in k order and then adds
 //! C's old value or the bias — verified bit for bit on 1.4 M elements, zeros and negative
 //! zeros included — so such a kernel keeps every result. But on this machine
-//! (Xeon 2.0 GHz, one AVX-512 FMA port: 55–60 GFLOP/s measured with independent FMA
-//! chains) faer already runs 64×64×n at 45–67 GFLOP/s; the hand kernel (4–6 rows × 64
-//! columns, intrinsics) reached 33–54 GFLOP/s at n = 2617 (its B rows are strided in
-//! memory, faer packs them). The non-FMA kernels below stay at mul+add on purpose: FMA
+//! (Xeon 2.0 GHz: 69–87 GFLOP/s measured with independent AVX-512 FMA chains, quiet)
+//! faer already runs 64×64×n at 45–67 GFLOP/s; the hand kernel (4–6 rows × 64 columns,
+//! intrinsics) reached 33–54 GFLOP/s at n = 2617 (its B rows are strided in memory,
+//! faer packs them). The non-FMA kernels below stay at mul+add on purpose: FMA
 //! would change the bits of every result, the shipped experts' included.
 
 use crate::simd::multiversion;

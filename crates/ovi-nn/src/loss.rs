@@ -242,9 +242,14 @@ pub fn cross_entropy_soft(
     target_probs: &[f32],
     grad: &mut [f32],
 ) -> Result<f32> {
-    check_shape("cross_entropy_soft logits", logits, n, a, grad)?;
-    check_len("cross_entropy_soft target_probs", target_probs.len(), n * a)?;
+    check_soft_ce(logits, n, a, target_probs, grad)?;
     Ok((soft_ce_core(logits, n, a, target_probs, grad) / n.max(1) as f64) as f32)
+}
+
+/// The input checks shared by [`cross_entropy_soft`] and [`cross_entropy_soft_grad`].
+fn check_soft_ce(logits: &[f32], n: usize, a: usize, target_probs: &[f32], grad: &[f32]) -> Result<()> {
+    check_shape("cross_entropy_soft logits", logits, n, a, grad)?;
+    check_len("cross_entropy_soft target_probs", target_probs.len(), n * a)
 }
 
 /// [`cross_entropy_soft`]'s gradient alone (the same bits), for callers that discard the
@@ -257,8 +262,7 @@ pub fn cross_entropy_soft_grad(
     target_probs: &[f32],
     grad: &mut [f32],
 ) -> Result<()> {
-    check_shape("cross_entropy_soft logits", logits, n, a, grad)?;
-    check_len("cross_entropy_soft target_probs", target_probs.len(), n * a)?;
+    check_soft_ce(logits, n, a, target_probs, grad)?;
     soft_ce_grad_core(logits, n, a, target_probs, grad);
     Ok(())
 }
@@ -266,24 +270,31 @@ pub fn cross_entropy_soft_grad(
 multiversion! {
     /// The checked-input body of [`cross_entropy_soft`]; returns the summed loss.
     fn soft_ce_core(logits: &[f32], n: usize, a: usize, target_probs: &[f32], grad: &mut [f32]) -> f64 {
-        match a {
-            2 => soft_ce_blocks::<true>(logits, n, 2, target_probs, grad),
-            3 => soft_ce_blocks::<true>(logits, n, 3, target_probs, grad),
-            4 => soft_ce_blocks::<true>(logits, n, 4, target_probs, grad),
-            _ => soft_ce_blocks::<true>(logits, n, a, target_probs, grad),
-        }
+        soft_ce_by_classes::<true>(logits, n, a, target_probs, grad)
     }
 }
 
 multiversion! {
     /// The checked-input body of [`cross_entropy_soft_grad`].
     fn soft_ce_grad_core(logits: &[f32], n: usize, a: usize, target_probs: &[f32], grad: &mut [f32]) {
-        match a {
-            2 => soft_ce_blocks::<false>(logits, n, 2, target_probs, grad),
-            3 => soft_ce_blocks::<false>(logits, n, 3, target_probs, grad),
-            4 => soft_ce_blocks::<false>(logits, n, 4, target_probs, grad),
-            _ => soft_ce_blocks::<false>(logits, n, a, target_probs, grad),
-        };
+        soft_ce_by_classes::<false>(logits, n, a, target_probs, grad);
+    }
+}
+
+/// Common class counts get their own constant-`a` copy so the per-row loops unroll.
+#[inline(always)]
+fn soft_ce_by_classes<const LOSS: bool>(
+    logits: &[f32],
+    n: usize,
+    a: usize,
+    target_probs: &[f32],
+    grad: &mut [f32],
+) -> f64 {
+    match a {
+        2 => soft_ce_blocks::<LOSS>(logits, n, 2, target_probs, grad),
+        3 => soft_ce_blocks::<LOSS>(logits, n, 3, target_probs, grad),
+        4 => soft_ce_blocks::<LOSS>(logits, n, 4, target_probs, grad),
+        _ => soft_ce_blocks::<LOSS>(logits, n, a, target_probs, grad),
     }
 }
 
@@ -325,15 +336,11 @@ fn soft_ce_blocks<const LOSS: bool>(
             .enumerate()
         {
             let mut psum = 0.0f32;
-            if LOSS {
-                for (&pk, &zk) in tr.iter().zip(zr) {
+            for (&pk, &zk) in tr.iter().zip(zr) {
+                if LOSS {
                     total -= (pk * (zk - mx[r] - ls[r])) as f64;
-                    psum += pk;
                 }
-            } else {
-                for &pk in tr {
-                    psum += pk;
-                }
+                psum += pk;
             }
             for (gk, &pk) in gr.iter_mut().zip(tr) {
                 *gk = (psum * (*gk * inv[r]) - pk) * inv_n;

@@ -59,7 +59,13 @@
 //! faer already runs 64×64×n at 45–67 GFLOP/s; the hand kernel (4–6 rows × 64 columns,
 //! intrinsics) reached 33–54 GFLOP/s at n = 2617 (its B rows are strided in memory,
 //! faer packs them). The non-FMA kernels below stay at mul+add on purpose: FMA
-//! would change the bits of every result, the shipped experts' included.
+//! would change the bits of every result, the shipped experts' included — and it buys
+//! little. Measured 2026-12-16: the small kernels and `tanh_f32`'s polynomials rewritten
+//! with FMA ran `ovi reproduce gym-grid --seeds 1 --jobs 1` in 164.3 s against 168.9 s for
+//! the mul+add build started at the same moment on the other core (−2.7%); a width-64 step
+//! streams its 64 × batch activations from L3, so fewer arithmetic instructions hardly
+//! show. What did show is reading each long row fewer times (the 4 × 4 dot blocks below:
+//! the same grid 205.3 s → 196.6 s, paired the same way).
 
 use crate::simd::multiversion;
 
@@ -163,6 +169,13 @@ pub(crate) fn matmul(
         wide(m, k, n, a, b.data, b.rs, c, ldc, init);
     } else if a.cs == 1 && b.rs == 1 {
         // A·Bᵀ with long rows in both (the batch reduction of weight gradients).
+        #[cfg(target_arch = "x86_64")]
+        if crate::simd::level() >= 3 {
+            // SAFETY: AVX-512F is present (`level`); the asserts above bound every row the
+            // blocks read (row i of A at `i * a.rs`, row j of B at `j * b.cs`, k each).
+            unsafe { dots_avx512(m, k, n, a.data, a.rs, b.data, b.cs, c, ldc, init) };
+            return;
+        }
         dots(m, k, n, a.data, a.rs, b.data, b.cs, c, ldc, init);
     } else {
         for i in 0..m {
@@ -185,18 +198,30 @@ multiversion! {
 /// [`narrow`].
 fn wide(m: usize, k: usize, n: usize, a: Op<'_>, b: &[f32], ldb: usize, c: &mut [f32], ldc: usize, init: Init<'_>) {
     let tiled = n / NR * NR;
-    if tiled > 0 {
+    // Row tiles of 4 (8 accumulator registers) with AVX-512's 32 registers; AVX2's 16
+    // registers hold a 2-row tile only (4 rows spill: 12×64×1792 took 179 µs vs 139 µs).
+    let max_rows = if crate::simd::level() >= 3 { 4 } else { 2 };
+    // Column tiles outer, row tiles inner: B's k × 32 block is read from memory once and
+    // reused from L1 by every row tile.
+    let mut j = 0;
+    while j < tiled {
         let mut i = 0;
         while i < m {
-            let rows = (m - i).min(4);
-            match rows {
-                4 => wide_rows::<4>(i, k, tiled, a, b, ldb, c, ldc, init),
-                3 => wide_rows::<3>(i, k, tiled, a, b, ldb, c, ldc, init),
-                2 => wide_rows::<2>(i, k, tiled, a, b, ldb, c, ldc, init),
-                _ => wide_rows::<1>(i, k, tiled, a, b, ldb, c, ldc, init),
+            let rows = (m - i).min(max_rows);
+            // SAFETY: `matmul` asserted that A's m × k view and B's k × n view (unit column
+            // stride) lie inside their slices; this tile reads rows i..i+rows < m of A,
+            // rows 0..k of B and columns j..j+32 ≤ n.
+            unsafe {
+                match rows {
+                    4 => wide_tile::<4>(i, j, k, a, b, ldb, c, ldc, init),
+                    3 => wide_tile::<3>(i, j, k, a, b, ldb, c, ldc, init),
+                    2 => wide_tile::<2>(i, j, k, a, b, ldb, c, ldc, init),
+                    _ => wide_tile::<1>(i, j, k, a, b, ldb, c, ldc, init),
+                }
             }
             i += rows;
         }
+        j += NR;
     }
     if n - tiled >= TAIL_MIN && k <= TAIL_MAX_K {
         padded_tail(m, k, tiled, n, a, b, ldb, c, ldc, init);
@@ -288,13 +313,24 @@ fn padded_tail_rows<const MR: usize>(
     }
 }
 
-/// Full 32-column tiles of rows `i0..i0+MR` over columns `0..n` (`n` a multiple of NR).
+/// The MR × 32 tile of C at rows `i0..i0+MR`, columns `j..j+32`: each element is
+/// `init + Σ_p a[i,p]·b[p,j]` summed in order p = 0, 1, ….
+///
+/// The inner loop reads A and B through raw pointers: with slice indexing LLVM kept a
+/// bounds check and a stride multiply per operand and broadcast A's entries through a
+/// register. Measured with a throwaway harness (AVX-512, data in cache, best of 7):
+/// 11×64·64×1800 208 → 73 µs, 64×11·11×1800 198 → 79 µs, 64×3·3×1800 73 → 34 µs — the
+/// same IEEE operations in the same order.
+///
+/// # Safety
+/// The views above must lie inside `a.data` and `b` (`matmul` asserts it for the whole
+/// product).
 #[inline(always)]
 #[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
-fn wide_rows<const MR: usize>(
+unsafe fn wide_tile<const MR: usize>(
     i0: usize,
+    j: usize,
     k: usize,
-    n: usize,
     a: Op<'_>,
     b: &[f32],
     ldb: usize,
@@ -302,32 +338,27 @@ fn wide_rows<const MR: usize>(
     ldc: usize,
     init: Init<'_>,
 ) {
-    let mut j = 0;
-    while j + NR <= n {
-        let mut acc = [[0.0f32; NR]; MR];
+    let mut acc = [[0.0f32; NR]; MR];
+    for r in 0..MR {
+        match init {
+            Init::Zero => {}
+            Init::Add => acc[r].copy_from_slice(&c[(i0 + r) * ldc + j..(i0 + r) * ldc + j + NR]),
+            Init::Bias(bias) => acc[r] = [bias[i0 + r]; NR],
+        }
+    }
+    let ap = a.data.as_ptr().add(i0 * a.rs);
+    let bp = b.as_ptr().add(j);
+    for p in 0..k {
+        let brow = &*(bp.add(p * ldb) as *const [f32; NR]);
         for r in 0..MR {
-            match init {
-                Init::Zero => {}
-                Init::Add => acc[r].copy_from_slice(&c[(i0 + r) * ldc + j..(i0 + r) * ldc + j + NR]),
-                Init::Bias(bias) => acc[r] = [bias[i0 + r]; NR],
+            let av = *ap.add(r * a.rs + p * a.cs);
+            for l in 0..NR {
+                acc[r][l] += av * brow[l];
             }
         }
-        for p in 0..k {
-            let brow: &[f32; NR] = b[p * ldb + j..p * ldb + j + NR].try_into().expect("NR slice");
-            let mut av = [0.0f32; MR];
-            for r in 0..MR {
-                av[r] = a.data[(i0 + r) * a.rs + p * a.cs];
-            }
-            for r in 0..MR {
-                for l in 0..NR {
-                    acc[r][l] += av[r] * brow[l];
-                }
-            }
-        }
-        for r in 0..MR {
-            c[(i0 + r) * ldc + j..(i0 + r) * ldc + j + NR].copy_from_slice(&acc[r]);
-        }
-        j += NR;
+    }
+    for r in 0..MR {
+        c[(i0 + r) * ldc + j..(i0 + r) * ldc + j + NR].copy_from_slice(&acc[r]);
     }
 }
 
@@ -474,6 +505,106 @@ fn dots(m: usize, kk: usize, n: usize, a: &[f32], lda: usize, b: &[f32], ldb: us
 }
 }
 
+/// [`dots`] with AVX-512 intrinsics and blocks of up to 4 × 4 dot products (16 of the 32
+/// registers): the same 16-lane accumulation, lane sum, tail and store as [`dots`], so the
+/// same bits. Why not plain loops: LLVM's vectorization of the block loops was erratic —
+/// measured GFLOP/s for K = 1792 blocks of 1×1 … 4×4 ranged from 0.4 to 22 depending on the
+/// block shape (2×2 and 1×2 at 2–3) — while the intrinsics fix the code. The 4 × 4 blocks
+/// also read each long row a quarter as often as 2 × 2 blocks did, which is what counts in
+/// a real run, where the rows come from L3: a width-64 Pendulum step's dW3
+/// (11×1800·1800×64) 282 → 88–122 µs and dW1 (64×1800·1800×3) 140 → 35 µs in a throwaway
+/// harness; `dots` fell from 12.8% to 7.7% of a width-64 Pendulum OVI run (perf).
+///
+/// # Safety
+/// AVX-512F must be available; rows `i * lda .. i * lda + kk` of `a` for i < m and
+/// `j * ldb .. j * ldb + kk` of `b` for j < n must lie inside the slices.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn dots_avx512(
+    m: usize,
+    kk: usize,
+    n: usize,
+    a: &[f32],
+    lda: usize,
+    b: &[f32],
+    ldb: usize,
+    c: &mut [f32],
+    ldc: usize,
+    init: Init<'_>,
+) {
+    let mut i = 0;
+    while i < m {
+        let bi = (m - i).min(4);
+        let mut j = 0;
+        while j < n {
+            let bj = (n - j).min(4);
+            macro_rules! go {
+                ($($r:literal, $q:literal);*) => {
+                    match (bi, bj) {
+                        $(($r, $q) => dots_block_avx512::<$r, $q>(i, j, kk, a, lda, b, ldb, c, ldc, init),)*
+                        _ => unreachable!("block sizes are 1..=4"),
+                    }
+                };
+            }
+            go!(4, 4; 4, 3; 4, 2; 4, 1; 3, 4; 3, 3; 3, 2; 3, 1; 2, 4; 2, 3; 2, 2; 2, 1; 1, 4; 1, 3; 1, 2; 1, 1);
+            j += bj;
+        }
+        i += bi;
+    }
+}
+
+/// One BI × BJ block of [`dots_avx512`].
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+#[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
+unsafe fn dots_block_avx512<const BI: usize, const BJ: usize>(
+    i0: usize,
+    j0: usize,
+    kk: usize,
+    a: &[f32],
+    lda: usize,
+    b: &[f32],
+    ldb: usize,
+    c: &mut [f32],
+    ldc: usize,
+    init: Init<'_>,
+) {
+    use std::arch::x86_64::{
+        _mm512_add_ps, _mm512_loadu_ps, _mm512_mul_ps, _mm512_setzero_ps, _mm512_storeu_ps,
+    };
+    let body = kk / LANES * LANES;
+    let ap: [*const f32; BI] = std::array::from_fn(|r| a.as_ptr().add((i0 + r) * lda));
+    let bp: [*const f32; BJ] = std::array::from_fn(|q| b.as_ptr().add((j0 + q) * ldb));
+    let mut s = [[_mm512_setzero_ps(); BJ]; BI];
+    let mut p = 0;
+    while p < body {
+        let x: [_; BI] = std::array::from_fn(|r| _mm512_loadu_ps(ap[r].add(p)));
+        let y: [_; BJ] = std::array::from_fn(|q| _mm512_loadu_ps(bp[q].add(p)));
+        for r in 0..BI {
+            for q in 0..BJ {
+                s[r][q] = _mm512_add_ps(s[r][q], _mm512_mul_ps(x[r], y[q]));
+            }
+        }
+        p += LANES;
+    }
+    for r in 0..BI {
+        let x = &a[(i0 + r) * lda..(i0 + r) * lda + kk];
+        for q in 0..BJ {
+            let y = &b[(j0 + q) * ldb..(j0 + q) * ldb + kk];
+            let mut lanes = [0.0f32; LANES];
+            _mm512_storeu_ps(lanes.as_mut_ptr(), s[r][q]);
+            let tail = x[body..]
+                .iter()
+                .zip(&y[body..])
+                .map(|(p, q)| p * q)
+                .fold(0.0, |t, v| t + v);
+            let idx = (i0 + r) * ldc + j0 + q;
+            c[idx] = init.start(i0 + r, c[idx]) + (lane_sum(&lanes) + tail);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -540,6 +671,45 @@ mod tests {
             );
             for i in 0..m {
                 assert_eq!(one[i].to_bits(), full[i * n + j].to_bits(), "row {i} column {j}");
+            }
+        }
+    }
+
+    /// The AVX-512 dot-product blocks give the portable kernel's bits exactly, for every
+    /// block shape (1..=4 × 1..=4 edges), lane tails (K mod 16 ≠ 0) and each `Init`.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn avx512_dots_equal_the_portable_kernel_bit_for_bit() {
+        if !std::arch::is_x86_feature_detected!("avx512f") {
+            eprintln!("skipped: no AVX-512F on this CPU");
+            return;
+        }
+        for &(m, kk, n) in &[
+            (11, 1800, 64),
+            (64, 1800, 3),
+            (5, 37, 7),
+            (1, 16, 1),
+            (2, 15, 2),
+            (7, 100, 6),
+            (4, 0, 4),
+        ] {
+            let a: Vec<f32> = (0..m * kk)
+                .map(|i| ((i * 7919 % 1009) as f32) * 1e-3 - 0.5)
+                .collect();
+            let b: Vec<f32> = (0..n * kk)
+                .map(|i| ((i * 104_729 % 997) as f32) * 2e-3 - 1.0)
+                .collect();
+            let bias: Vec<f32> = (0..m).map(|i| i as f32 * 0.3 - 1.0).collect();
+            for init in [Init::Zero, Init::Add, Init::Bias(&bias)] {
+                let start: Vec<f32> = (0..m * n).map(|i| i as f32 * 0.01 - 0.2).collect();
+                let mut want = start.clone();
+                dots(m, kk, n, &a, kk, &b, kk, &mut want, n, init);
+                let mut got = start.clone();
+                // SAFETY: AVX-512F checked above; rows of length kk lie inside a and b.
+                unsafe { dots_avx512(m, kk, n, &a, kk, &b, kk, &mut got, n, init) };
+                for (idx, (g, w)) in got.iter().zip(&want).enumerate() {
+                    assert_eq!(g.to_bits(), w.to_bits(), "{m}x{kk}x{n} element {idx}");
+                }
             }
         }
     }

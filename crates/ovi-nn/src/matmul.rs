@@ -46,8 +46,8 @@
 //! dW1 dYt[64x1430]·Xtᵀ            42.22  100.39   57.49
 //! ```
 //!
-//! i.e. the own kernels are at par with gemm at width 2 and 1.0–1.6× slower at widths
-//! 8–64, allocation-free; the 16-wide shapes were ~2× slower than faer, hence the
+//! i.e. the own kernels were at par with gemm at width 2 and 1.0–1.6× slower at widths
+//! 8–64 (before the unchecked tiles and dot blocks of 2026-12-16 below), allocation-free; the 16-wide shapes were ~2× slower than faer, hence the
 //! threshold of 16.
 //!
 //! Tried and dropped (2026-12-16): replacing faer for the hidden layers' k ≤ 64 products
@@ -64,8 +64,11 @@
 //! with FMA ran `ovi reproduce gym-grid --seeds 1 --jobs 1` in 164.3 s against 168.9 s for
 //! the mul+add build started at the same moment on the other core (−2.7%); a width-64 step
 //! streams its 64 × batch activations from L3, so fewer arithmetic instructions hardly
-//! show. What did show is reading each long row fewer times (the 4 × 4 dot blocks below:
-//! the same grid 205.3 s → 196.6 s, paired the same way).
+//! show. What did show, a little: the unchecked `wide` tiles and the 4 × 4 dot blocks below
+//! together, 205.3 s → 196.6 s on the same grid paired the same way (`bench/ab_grid.sh`).
+//! Also tried and dropped: fusing tanh into the `wide` tile store and the tanh gradient into
+//! the bias-gradient pass (saving a pass over each 64 × batch array) made the width-64 runs
+//! slower (127.9 s → 143.4 s of that grid's width-64 runs, paired).
 
 use crate::simd::multiversion;
 
@@ -194,8 +197,8 @@ const NR: usize = 32;
 
 multiversion! {
 /// `C[m×n] (+)= A[m×k]·B[k×n]` with B, C row-major and n long: register tiles of
-/// 4 rows × 32 columns, A's entries broadcast; the last `n mod 32` columns go to
-/// [`narrow`].
+/// 4 (AVX-512) or 2 rows × 32 columns, A's entries broadcast; the last `n mod 32` columns
+/// go to [`padded_tail`] or [`narrow`].
 fn wide(m: usize, k: usize, n: usize, a: Op<'_>, b: &[f32], ldb: usize, c: &mut [f32], ldc: usize, init: Init<'_>) {
     let tiled = n / NR * NR;
     // Row tiles of 4 (8 accumulator registers) with AVX-512's 32 registers; AVX2's 16

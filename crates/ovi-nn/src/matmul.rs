@@ -513,7 +513,7 @@ fn dots(m: usize, kk: usize, n: usize, a: &[f32], lda: usize, b: &[f32], ldb: us
 /// same bits. Why not plain loops: LLVM's vectorization of the block loops was erratic —
 /// measured GFLOP/s for K = 1792 blocks of 1×1 … 4×4 ranged from 0.4 to 22 depending on the
 /// block shape (2×2 and 1×2 at 2–3) — while the intrinsics fix the code. The 4 × 4 blocks
-/// also read each long row a quarter as often as 2 × 2 blocks did, which is what counts in
+/// also read each long row half as often as 2 × 2 blocks did, which is what counts in
 /// a real run, where the rows come from L3: a width-64 Pendulum step's dW3
 /// (11×1800·1800×64) 282 → 88–122 µs and dW1 (64×1800·1800×3) 140 → 35 µs in a throwaway
 /// harness; `dots` fell from 12.8% to 7.7% of a width-64 Pendulum OVI run (perf).

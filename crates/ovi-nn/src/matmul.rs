@@ -62,7 +62,8 @@
 //! would change the bits of every result, the shipped experts' included — and it buys
 //! little. Measured 2026-12-16: the small kernels and `tanh_f32`'s polynomials rewritten
 //! with FMA ran `ovi reproduce gym-grid --seeds 1 --jobs 1` in 164.3 s against 168.9 s for
-//! the mul+add build started at the same moment on the other core (−2.7%); a width-64 step
+//! the mul+add build started at the same moment on the other core (−2.7%); presumably (this
+//! VM exposes no hardware counters to confirm it) a width-64 step
 //! streams its 64 × batch activations from L3, so fewer arithmetic instructions hardly
 //! show. What did show, a little: the unchecked `wide` tiles and the 4 × 4 dot blocks below
 //! together, 205.3 s → 196.6 s on the same grid paired the same way (`bench/ab_grid.sh`).

@@ -446,13 +446,25 @@ fn lane_sum(acc: &[f32; LANES]) -> f32 {
     ((h[0] + h[4]) + (h[1] + h[5])) + ((h[2] + h[6]) + (h[3] + h[7]))
 }
 
+/// The end of one dot product of [`dots`] and [`dots_avx512`] (one definition, so both give
+/// the same bits): the 16 lanes summed by [`lane_sum`], plus the products past the last full
+/// lane chunk (`x[body..]·y[body..]`) summed in order from 0.
+#[inline(always)]
+fn finish_dot(lanes: &[f32; LANES], x: &[f32], y: &[f32], body: usize) -> f32 {
+    let tail = x[body..]
+        .iter()
+        .zip(&y[body..])
+        .map(|(p, q)| p * q)
+        .fold(0.0, |t, v| t + v);
+    lane_sum(lanes) + tail
+}
+
 multiversion! {
 /// `C[m×n] (+)= A[m×K]·Bᵀ` where row i of A and row j of B (`[n×K]`) are long contiguous
 /// vectors (the batch): 2×2 blocks of dot products with 16-lane accumulators, lanes and
 /// tails summed in a fixed order.
 fn dots(m: usize, kk: usize, n: usize, a: &[f32], lda: usize, b: &[f32], ldb: usize, c: &mut [f32], ldc: usize, init: Init<'_>) {
     let body = kk / LANES * LANES;
-    let tail = |x: &[f32], y: &[f32]| -> f32 { x[body..kk].iter().zip(&y[body..kk]).map(|(p, q)| p * q).fold(0.0, |s, v| s + v) };
     let mut store = |i: usize, j: usize, v: f32| {
         let idx = i * ldc + j;
         c[idx] = init.start(i, c[idx]) + v;
@@ -482,10 +494,10 @@ fn dots(m: usize, kk: usize, n: usize, a: &[f32], lda: usize, b: &[f32], ldb: us
                         s11[l] += x1[l] * y1[l];
                     }
                 }
-                store(i, j, lane_sum(&s00) + tail(a0, b0));
-                store(i, j + 1, lane_sum(&s01) + tail(a0, b1));
-                store(i + 1, j, lane_sum(&s10) + tail(a1, b0));
-                store(i + 1, j + 1, lane_sum(&s11) + tail(a1, b1));
+                store(i, j, finish_dot(&s00, a0, b0, body));
+                store(i, j + 1, finish_dot(&s01, a0, b1, body));
+                store(i + 1, j, finish_dot(&s10, a1, b0, body));
+                store(i + 1, j + 1, finish_dot(&s11, a1, b1, body));
                 j += 2;
             } else {
                 // Edge row or column: one dot at a time, same lane structure.
@@ -499,7 +511,7 @@ fn dots(m: usize, kk: usize, n: usize, a: &[f32], lda: usize, b: &[f32], ldb: us
                             s[l] += xc[l] * yc[l];
                         }
                     }
-                    store(ii, jj, lane_sum(&s) + tail(x, y));
+                    store(ii, jj, finish_dot(&s, x, y, body));
                 }
                 j += if two_j { 2 } else { 1 };
             }
@@ -598,13 +610,8 @@ unsafe fn dots_block_avx512<const BI: usize, const BJ: usize>(
             let y = &b[(j0 + q) * ldb..(j0 + q) * ldb + kk];
             let mut lanes = [0.0f32; LANES];
             _mm512_storeu_ps(lanes.as_mut_ptr(), s[r][q]);
-            let tail = x[body..]
-                .iter()
-                .zip(&y[body..])
-                .map(|(p, q)| p * q)
-                .fold(0.0, |t, v| t + v);
             let idx = (i0 + r) * ldc + j0 + q;
-            c[idx] = init.start(i0 + r, c[idx]) + (lane_sum(&lanes) + tail);
+            c[idx] = init.start(i0 + r, c[idx]) + finish_dot(&lanes, x, y, body);
         }
     }
 }

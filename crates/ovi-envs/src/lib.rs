@@ -45,7 +45,7 @@ pub mod seeding;
 pub mod vec_env;
 pub mod wrappers;
 
-pub use registry::{list, make, make_discretized, make_with};
+pub use registry::{list, make, make_discretized, make_with, resolve};
 pub use seeding::NpRandom;
 pub use vec_env::{VecEnv, VecStep};
 
@@ -112,7 +112,7 @@ pub enum EnvError {
     InvalidAction { action: Action, space: Space },
     #[error("step called before reset, or after the episode ended; call reset first")]
     NeedsReset,
-    #[error("unknown environment id {0:?}; `ovi env list` shows the known ones")]
+    #[error("unknown environment id {0:?} (known: {known})", known = registry::list().join(", "))]
     UnknownEnv(String),
     #[error("{0}")]
     Invalid(String),

@@ -1,4 +1,6 @@
-//! The environment registry by Gymnasium id: [`make`], [`make_discretized`], [`list`].
+//! The environment registry by Gymnasium id: [`resolve`], [`make`], [`make_discretized`],
+//! [`list`]. Every command resolves ids here, so an id or alias accepted by one is accepted by
+//! all.
 //!
 //! Adding an environment is one line in [`REGISTRY`].
 
@@ -23,8 +25,21 @@ pub const REGISTRY: &[EnvSpec] = &[
     EnvSpec { id: "LunarLander-v3", max_episode_steps: 1000, make: || Box::new(lunar_lander::LunarLander::new()) },
 ];
 
-/// The registered spec for `id`.
+/// Other names for registered ids. `LunarLander-v2` is the id the paper's authors ran
+/// (Gymnasium 0.29); Gymnasium 1.x renamed it v3, which is the dynamics implemented here.
+pub const ALIASES: &[(&str, &str)] = &[("LunarLander-v2", "LunarLander-v3")];
+
+/// The registered id that `id` names (itself or through [`ALIASES`]).
+pub fn resolve(id: &str) -> Result<&'static str, EnvError> {
+    spec(id).map(|s| s.id)
+}
+
+/// The registered spec for `id` (an id or an alias).
 pub fn spec(id: &str) -> Result<&'static EnvSpec, EnvError> {
+    let id = ALIASES
+        .iter()
+        .find(|(alias, _)| *alias == id)
+        .map_or(id, |(_, target)| target);
     REGISTRY
         .iter()
         .find(|s| s.id == id)

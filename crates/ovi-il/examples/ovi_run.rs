@@ -1,5 +1,6 @@
-//! Times one OVI run on CartPole (N = 10) at widths 64 and 2 with the paper's PPO expert:
-//! `cargo run --release -p ovi-il --example ovi_run [-- ALGO N SEEDS]`.
+//! Times one OVI run on CartPole (N = 10) at widths 64 and 2 with the paper's PPO expert
+//! (from `shared/reference/experts` beside the workspace):
+//! `cargo run --release -p ovi-il --example ovi_run [-- ALGO N SEEDS ENV]`.
 #[path = "../tests/common.rs"]
 mod common;
 use ovi_il::{run, Algo, EnvContext, IlConfig, RunSpec};
@@ -16,9 +17,7 @@ fn main() {
     } else {
         "ppo_CartPole_v1.zip"
     };
-    let Some(expert) = common::paper_expert(file) else {
-        return;
-    };
+    let expert = common::paper_expert(file);
     let t = Instant::now();
     let ctx = EnvContext::build(env, &expert, None, &Default::default()).unwrap();
     println!(

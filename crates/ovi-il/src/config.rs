@@ -1,6 +1,9 @@
-//! Hyperparameters. Every `Default` is the paper's or the authors' value; each field says
-//! where it comes from ("authors' code" = github.com/lviano/ovi `gym_code/`, see PAPER-MAP §7).
+//! Hyperparameters, their defaults and their checks. Every `Default` is the paper's or the
+//! authors' value, and each field says where it comes from ("authors' code" = the authors'
+//! released implementation, github.com/lviano/ovi, directory `gym_code/`). [`IlConfig::validate`]
+//! is the one place a configuration is checked; specs, `ovi run --config` and presets all call it.
 
+use crate::IlError;
 use serde::{Deserialize, Serialize};
 
 /// How the policy network is moved towards the current Q network.
@@ -28,6 +31,18 @@ impl PolicyStep {
     }
 }
 
+/// The order of the two steps in each inner iteration of OVI and SPOIL.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum StepOrder {
+    /// The Q step, then the policy step against the new Q (authors' code).
+    #[default]
+    QFirst,
+    /// The policy step against the current Q, then the Q step against the new policy
+    /// (`alg:approximateOVI`'s pseudo-code, lines 8–11).
+    PolicyFirst,
+}
+
 /// OVI, stationary neural approximation (alg:approximateOVI).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -46,6 +61,8 @@ pub struct OviConfig {
     pub policy_lr: f64,
     /// Policy step (authors' reported results: "sm").
     pub policy_step: PolicyStep,
+    /// Q step or policy step first in an inner iteration (authors' code: Q first).
+    pub step_order: StepOrder,
     /// Fraction of each round's budget spent on learner roll-outs; the rest is drawn from the
     /// offline expert dataset (authors' code: `n_learner = tau_per_iter // 2`).
     pub learner_fraction: f64,
@@ -61,6 +78,7 @@ impl Default for OviConfig {
             q_lr: 1e-3,
             policy_lr: 1e-3,
             policy_step: PolicyStep::Softmax,
+            step_order: StepOrder::QFirst,
             learner_fraction: 0.5,
         }
     }
@@ -84,6 +102,8 @@ pub struct SpoilConfig {
     pub policy_lr: f64,
     /// Authors' reported results: "sm".
     pub policy_step: PolicyStep,
+    /// Authors' code: Q step first.
+    pub step_order: StepOrder,
 }
 
 impl Default for SpoilConfig {
@@ -96,6 +116,7 @@ impl Default for SpoilConfig {
             q_lr: 1e-3,
             policy_lr: 1e-3,
             policy_step: PolicyStep::Softmax,
+            step_order: StepOrder::QFirst,
         }
     }
 }
@@ -191,6 +212,87 @@ pub struct IlConfig {
     pub dagger: DaggerConfig,
 }
 
+/// The error for a bad configuration field (`common.eval_episodes`, `ovi.q_lr`, …).
+fn bad(field: &str, message: impl Into<String>) -> IlError {
+    IlError::Config {
+        field: field.to_string(),
+        message: message.into(),
+    }
+}
+
+fn at_least_one(field: &str, v: usize) -> Result<(), IlError> {
+    if v == 0 {
+        return Err(bad(field, "must be ≥ 1"));
+    }
+    Ok(())
+}
+
+/// An optional count: unset means the env default; set, it must be ≥ 1.
+fn unset_or_at_least_one(field: &str, v: Option<usize>) -> Result<(), IlError> {
+    v.map_or(Ok(()), |v| at_least_one(field, v))
+}
+
+fn learning_rate(field: &str, v: f64) -> Result<(), IlError> {
+    if v > 0.0 && v.is_finite() {
+        return Ok(());
+    }
+    Err(bad(field, format!("learning rate {v} must be > 0")))
+}
+
+fn finite(field: &str, v: f32) -> Result<(), IlError> {
+    if v.is_finite() {
+        return Ok(());
+    }
+    Err(bad(field, "must be finite"))
+}
+
+fn probability(field: &str, v: f64) -> Result<(), IlError> {
+    if (0.0..=1.0).contains(&v) {
+        return Ok(());
+    }
+    Err(bad(field, "must be in [0, 1]"))
+}
+
+impl IlConfig {
+    /// Checks every field, naming the first bad one (`common.eval_episodes: must be ≥ 1`).
+    pub fn validate(&self) -> Result<(), IlError> {
+        let c = &self.common;
+        at_least_one("common.eval_episodes", c.eval_episodes)?;
+        at_least_one("common.hidden_layers", c.hidden_layers)?;
+        unset_or_at_least_one("common.subsample", c.subsample)?;
+        unset_or_at_least_one("common.offline_trajectories", c.offline_trajectories)?;
+        let o = &self.ovi;
+        at_least_one("ovi.inner_iterations", o.inner_iterations)?;
+        at_least_one("ovi.q_steps", o.q_steps)?;
+        at_least_one("ovi.policy_steps", o.policy_steps)?;
+        finite("ovi.eta", o.eta)?;
+        learning_rate("ovi.q_lr", o.q_lr)?;
+        learning_rate("ovi.policy_lr", o.policy_lr)?;
+        probability("ovi.learner_fraction", o.learner_fraction)?;
+        let s = &self.spoil;
+        unset_or_at_least_one("spoil.iterations", s.iterations)?;
+        at_least_one("spoil.q_steps", s.q_steps)?;
+        at_least_one("spoil.policy_steps", s.policy_steps)?;
+        finite("spoil.eta", s.eta)?;
+        learning_rate("spoil.q_lr", s.q_lr)?;
+        learning_rate("spoil.policy_lr", s.policy_lr)?;
+        unset_or_at_least_one("bc.steps", self.bc.steps)?;
+        learning_rate("bc.lr", self.bc.lr)?;
+        let d = &self.dagger;
+        unset_or_at_least_one("dagger.steps_per_round", d.steps_per_round)?;
+        learning_rate("dagger.lr", d.lr)?;
+        probability("dagger.alpha", d.alpha)
+    }
+
+    /// Parses the TOML tables `[common]`, `[ovi]`, `[spoil]`, `[bc]`, `[dagger]` (unknown keys
+    /// refused) and validates the result.
+    pub fn from_toml(text: &str) -> Result<IlConfig, IlError> {
+        let cfg: IlConfig = toml::from_str(text).map_err(|e| IlError::Invalid(e.to_string()))?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+}
+
 /// Per-environment facts of the paper's Gym protocol.
 #[derive(Clone, Debug, PartialEq)]
 pub struct EnvDefaults {
@@ -221,8 +323,10 @@ impl EnvDefaults {
 /// The four environments of fig:size_scaling / fig:gym.
 pub const PAPER_ENVS: [&str; 4] = ["CartPole-v1", "Acrobot-v1", "LunarLander-v3", "Pendulum-v1"];
 
-/// Defaults for a paper environment (`LunarLander-v2` is accepted as v3, as the authors ran it).
+/// Defaults for a paper environment, by id or alias (the env registry's: `LunarLander-v2`
+/// is v3, as the authors ran it).
 pub fn env_defaults(id: &str) -> Option<EnvDefaults> {
+    let id = ovi_envs::resolve(id).ok()?;
     let d = |id,
              discretize,
              subsample,
@@ -265,7 +369,7 @@ pub fn env_defaults(id: &str) -> Option<EnvDefaults> {
             10,
             -77.1,
         ),
-        "LunarLander-v3" | "LunarLander-v2" => d(
+        "LunarLander-v3" => d(
             "LunarLander-v3",
             None,
             5,

@@ -1,30 +1,42 @@
 //! `ovi-il`: imitation learning with small networks over any [`ovi_envs::Env`] and any
-//! [`ExpertOracle`] — the learners of the paper's Gymnasium experiments.
+//! [`ExpertOracle`] — the learners of the paper's Gymnasium experiments (`fig:size_scaling`,
+//! `fig:gym`).
 //!
-//! Key types:
-//! - [`ExpertOracle`]: state → action distribution (sampled for labels, argmax for eval).
-//! - [`Dataset`]: labelled states; the one data type of every algorithm.
-//! - [`EnvContext`]: per-environment measured expert return and episode length (τ_E) and
-//!   the offline expert dataset whose prefixes serve every budget N.
-//! - [`run`] with [`RunSpec`] / [`Algo`] ([`Algo::Ovi`] = alg:approximateOVI, SPOIL, BC,
-//!   DAgger) and [`IlConfig`] (defaults = the paper's/authors' values) → [`RunOutcome`]
-//!   (return, normalized return, expert queries, env steps).
+//! Read an algorithm in `algos/` beside its paper label: `algos/ovi.rs` (`alg:approximateOVI`),
+//! `algos/spoil.rs`, `algos/bc.rs`, `algos/dagger.rs`. They are written over shared pieces:
+//! - [`EnvContext`] (`context`): the per-environment facts every run shares — the measured
+//!   expert return and episode length (τ_E) and the offline expert dataset, whose prefixes
+//!   serve every budget N;
+//! - `collect`: learner roll-outs labelled by the expert (OVI's and DAgger's data);
+//! - `learner`: the policy and Q networks and their update steps (the Q step, the policy step
+//!   towards a [`PolicyStep`] target, the cross-entropy fit to labels);
+//! - [`Dataset`], [`ExpertOracle`], and [`IlConfig`] (every hyperparameter with its source).
 //!
-//! Each run is single-threaded and deterministic: the same context, spec and config give
-//! bit-identical outcomes, so sweeps may run runs on any number of threads.
+//! [`train`] checks a [`RunSpec`] and its [`IlConfig`] and dispatches to the algorithm; [`run`]
+//! also evaluates the trained [`Policy`]. Each run is single-threaded
+//! and deterministic: the same context, spec and config give bit-identical outcomes, so sweeps
+//! may run runs on any number of threads.
 
+mod algo;
+mod algos;
+mod collect;
 pub mod config;
+mod context;
 mod data;
+mod learner;
 mod oracle;
 mod run;
 
+pub use algo::{Algo, UnknownAlgo};
+pub use algos::{Policy, Trained};
 pub use config::{
     env_defaults, BcConfig, CommonConfig, DaggerConfig, EnvDefaults, IlConfig, OviConfig, PolicyStep,
-    SpoilConfig, PAPER_ENVS,
+    SpoilConfig, StepOrder, PAPER_ENVS,
 };
+pub use context::{evaluate, mix_seed, EnvContext};
 pub use data::Dataset;
 pub use oracle::{sample_probs, ExpertOracle};
-pub use run::{evaluate, mix_seed, run, Algo, EnvContext, RunOutcome, RunSpec};
+pub use run::{run, train, RunOutcome, RunSpec, MAX_WIDTH};
 
 /// Errors of `ovi-il`.
 #[derive(Debug, thiserror::Error)]
@@ -33,6 +45,9 @@ pub enum IlError {
     Env(#[from] ovi_envs::EnvError),
     #[error("network: {0}")]
     Nn(#[from] ovi_nn::NnError),
+    /// A configuration field out of range; `field` is its dotted name (`ovi.q_lr`).
+    #[error("{field}: {message}")]
+    Config { field: String, message: String },
     #[error("{0}")]
     Invalid(String),
 }

@@ -1,121 +1,188 @@
-//! End-to-end runs on CartPole with the paper's PPO expert (skipped when the reference
-//! experts in ../shared/reference/experts are absent).
+//! End-to-end runs on CartPole with the shipped PPO expert (every clone has it), and the
+//! paper's headline cell with the authors' expert (`#[ignore]`d: needs `shared/reference`).
 mod common;
-use ovi_il::{run, Algo, EnvContext, IlConfig, RunSpec};
+use ovi_il::{run, train, Algo, EnvContext, IlConfig, IlError, PolicyStep, RunSpec, StepOrder};
 
-#[test]
-fn context_matches_the_authors_protocol() {
-    let Some(expert) = common::paper_expert("ppo_CartPole_v1.zip") else {
-        return;
-    };
-    let ctx = EnvContext::build("CartPole-v1", &expert, None, &Default::default()).unwrap();
-    // The paper's CartPole expert always reaches the 500-step limit.
-    assert_eq!(ctx.mean_expert_len, 500.0);
-    assert_eq!(ctx.expert_return, 500.0);
-    // τ_E(10) = 5000 steps, every 25th state of each episode: 20 per full episode, a few
-    // more when the stochastic expert drops the pole early; N = 3 uses the first ~30%.
-    assert!((200..=215).contains(&ctx.offline.len()), "{}", ctx.offline.len());
-    assert_eq!(
-        ctx.offline_prefix(3).len(),
-        (ctx.offline.len() as f64 * 0.3).round() as usize
-    );
-    assert_eq!(ctx.offline_prefix(3).actions, ctx.offline.actions[..60]);
+fn spec(algo: Algo, width: usize, n_traj: usize, seed: u64) -> RunSpec {
+    RunSpec {
+        algo,
+        width,
+        n_traj,
+        seed,
+    }
 }
 
 #[test]
-fn all_four_learners_run_and_account_for_their_budget() {
-    let Some(expert) = common::paper_expert("ppo_CartPole_v1.zip") else {
-        return;
-    };
+fn context_follows_the_authors_protocol() {
+    let expert = common::shipped_expert("CartPole-v1");
+    let ctx = EnvContext::build("CartPole-v1", &expert, None, &Default::default()).unwrap();
+    // The shipped expert balances the pole to the 500-step limit.
+    assert!(ctx.mean_expert_len > 450.0, "{}", ctx.mean_expert_len);
+    assert!(ctx.expert_return > 450.0, "{}", ctx.expert_return);
+    assert_eq!(ctx.n_max, 10);
+    assert_eq!(ctx.subsample, 25);
+    // τ_E(N_max) steps, every 25th state of each episode: at least τ_E/25 samples.
+    assert!(ctx.offline.len() >= ctx.tau_e(10) / 25, "{}", ctx.offline.len());
+    // N = 3 uses the first round(30%) of the data (Python's round).
+    let prefix = ctx.offline_prefix(3);
+    let expected = (ctx.offline.len() as f64 * 0.3).round_ties_even() as usize;
+    assert_eq!(prefix.len(), expected);
+    assert_eq!(prefix.actions, ctx.offline.actions[..expected]);
+}
+
+#[test]
+fn all_four_learners_run_deterministically_and_account_for_their_budget() {
+    let expert = common::shipped_expert("CartPole-v1");
     let ctx = EnvContext::build("CartPole-v1", &expert, None, &Default::default()).unwrap();
     let mut cfg = IlConfig::default();
     cfg.ovi.inner_iterations = 5;
     cfg.spoil.iterations = Some(10);
+    let per_round = ctx.tau_e(2) / 2;
     for algo in Algo::ALL {
-        let spec = RunSpec {
-            algo,
-            width: 8,
-            n_traj: 2,
-            seed: 3,
-        };
-        let a = run(&ctx, &expert, &spec, &cfg).unwrap();
-        let b = run(&ctx, &expert, &spec, &cfg).unwrap();
+        let s = spec(algo, 8, 2, 3);
+        let a = run(&ctx, &expert, &s, &cfg).unwrap();
+        let b = run(&ctx, &expert, &s, &cfg).unwrap();
         assert_eq!(a, b, "{algo:?} is not deterministic");
         assert_eq!(a.eval_returns.len(), 10);
         match algo {
-            // 2 rounds × ⌊5000·2/10 / 2⌋ = 2 × 500 steps; half of each round is roll-out.
+            // 2 rounds of ⌊τ_E/N⌋ steps; half of each round is roll-out, half offline draws.
             Algo::Ovi => {
-                assert_eq!(a.env_steps, 500);
-                assert_eq!(a.offline_samples, 500);
-                assert!(a.expert_queries >= 500 / 25);
+                assert_eq!(a.env_steps, 2 * (per_round / 2));
+                assert_eq!(a.offline_samples, 2 * (per_round - per_round / 2));
+                assert!(a.expert_queries >= a.env_steps / 25);
+                assert_eq!(a.dataset_size, a.expert_queries + a.offline_samples);
             }
             Algo::Dagger => {
-                assert_eq!(a.env_steps, 1000);
-                assert!(a.expert_queries >= 1000 / 25);
+                assert_eq!(a.env_steps, 2 * per_round);
+                assert!(a.expert_queries >= a.env_steps / 25);
+                assert_eq!(a.dataset_size, a.expert_queries);
             }
-            _ => {
+            Algo::Bc | Algo::Spoil => {
                 assert_eq!(a.env_steps, 0);
                 assert_eq!(a.expert_queries, 0);
-                assert_eq!(a.offline_samples, 40);
+                assert_eq!(a.offline_samples, ctx.offline_prefix(2).len());
             }
         }
     }
 }
 
-/// The paper's headline cell: OVI at the expert's width with N = 10 on CartPole. The
-/// authors' 51 seeds average 0.9998 normalized (SEM 0.0002), so a mean over 3 seeds below
-/// 0.9 would be far outside their spread. Opt-in: ~10 s per seed in the test profile.
+/// The paper's pseudo-code choices (policy step first; SoftDQN's regression onto ηQ) and the
+/// mirror-ascent target are real alternatives: each is deterministic and trains another
+/// policy than the authors' defaults on the same data.
+#[test]
+fn the_pseudo_code_variants_train_other_policies_than_the_authors_defaults() {
+    let expert = common::shipped_expert("CartPole-v1");
+    let ctx = EnvContext::build("CartPole-v1", &expert, None, &Default::default()).unwrap();
+    let mut authors = IlConfig::default();
+    authors.ovi.inner_iterations = 3;
+    // Offline data only (no roll-outs), so every variant trains on the same states.
+    authors.ovi.learner_fraction = 0.0;
+    let s = spec(Algo::Ovi, 4, 2, 1);
+    let states = &ctx.offline.obs[..8 * ctx.obs_dim];
+    let logits = |c: &IlConfig| {
+        train(&ctx, &expert, &s, c)
+            .unwrap()
+            .policy
+            .logits(states, 8)
+            .unwrap()
+    };
+    let base = logits(&authors);
+    let mut variants = Vec::new();
+    let mut c = authors.clone();
+    c.ovi.step_order = StepOrder::PolicyFirst;
+    variants.push(c);
+    for step in [PolicyStep::SoftDqn, PolicyStep::MirrorAscent] {
+        let mut c = authors.clone();
+        c.ovi.policy_step = step;
+        variants.push(c);
+    }
+    for c in &variants {
+        let z = logits(c);
+        assert_eq!(z, logits(c), "{:?} is not deterministic", c.ovi);
+        assert!(z.iter().all(|v| v.is_finite()));
+        assert_ne!(z, base, "{:?} trained the authors' policy", c.ovi);
+    }
+}
+
+#[test]
+fn bad_settings_are_refused_with_the_field_named() {
+    let expert = common::shipped_expert("CartPole-v1");
+    let ctx = EnvContext::build("CartPole-v1", &expert, None, &Default::default()).unwrap();
+    let field_of = |r: Result<ovi_il::RunOutcome, IlError>| match r {
+        Err(IlError::Config { field, .. }) => field,
+        other => panic!("expected a config error, got {other:?}"),
+    };
+    let cfg = IlConfig::default();
+    assert_eq!(
+        field_of(run(&ctx, &expert, &spec(Algo::Bc, 0, 1, 0), &cfg)),
+        "width"
+    );
+    assert_eq!(
+        field_of(run(&ctx, &expert, &spec(Algo::Bc, 100_000, 1, 0), &cfg)),
+        "width"
+    );
+    assert_eq!(
+        field_of(run(&ctx, &expert, &spec(Algo::Bc, 2, 0, 0), &cfg)),
+        "n_traj"
+    );
+    assert_eq!(
+        field_of(run(&ctx, &expert, &spec(Algo::Bc, 2, 11, 0), &cfg)),
+        "n_traj"
+    );
+    let mut c = IlConfig::default();
+    c.bc.steps = Some(0);
+    assert_eq!(
+        field_of(run(&ctx, &expert, &spec(Algo::Bc, 2, 1, 0), &c)),
+        "bc.steps"
+    );
+    let mut c = IlConfig::default();
+    c.ovi.inner_iterations = 0;
+    assert_eq!(
+        field_of(run(&ctx, &expert, &spec(Algo::Ovi, 2, 1, 0), &c)),
+        "ovi.inner_iterations"
+    );
+    let e = IlConfig::from_toml("[ovi]\nq_lr = -1.0\n")
+        .unwrap_err()
+        .to_string();
+    assert_eq!(e, "ovi.q_lr: learning rate -1 must be > 0");
+    let e = IlConfig::from_toml("[bc]\nstep = 5\n").unwrap_err().to_string();
+    assert!(e.contains("unknown field `step`") && e.contains("line 2"), "{e}");
+}
+
+/// The paper's headline cell: OVI at the expert's width with N = 10 on CartPole, with the
+/// authors' expert. Their 51 seeds average 0.9998 normalized (SEM 0.0002), so a mean over 3
+/// seeds below 0.9 would be far outside their spread. ~10 s per seed in the test profile.
 ///
 /// KNOWN TO FAIL with the issue's protocol (offline dataset of τ_E(N_max = 10) steps): seeds
-/// 0 and 1 reach 1.0, seed 2 collapses to 0.50 (mean 0.83), so `.ci/run` skips it. With the
-/// dataset the authors' code most likely sliced (next test) all three seeds reach 1.0.
+/// 0 and 1 reach 1.0, seed 2 collapses to 0.50 (mean 0.83), so `.ci/run` skips it (open
+/// item of the cell-by-cell issue). With a 100-trajectory offline dataset (next test) all
+/// three seeds reach 1.0.
 #[test]
-#[ignore]
+#[ignore = "needs shared/reference/experts; known failure, skipped by .ci/run"]
 fn ovi_width64_n10_reaches_the_expert() {
     assert!(mean_ovi_width64_n10(None) > 0.9);
 }
 
-/// The same cell with the offline dataset the authors' code most likely used: their cache
-/// file name does not record N_max, so the dataset collected for their default budget list
-/// (N_max = 100) is what later runs with N ≤ 10 sliced (see
-/// `CommonConfig::offline_trajectories`). Opt-in, like the test above.
+/// The same cell with an offline dataset collected for N = 100 and sliced to N ≤ 10 (see
+/// `CommonConfig::offline_trajectories`).
 #[test]
-#[ignore]
-fn authors_cached_dataset_lets_ovi_width64_reach_the_expert() {
+#[ignore = "needs shared/reference/experts; slow (~30 s)"]
+fn a_larger_offline_dataset_lets_ovi_width64_reach_the_expert() {
     assert!(mean_ovi_width64_n10(Some(100)) > 0.9);
 }
 
-/// Mean normalized return of OVI, width 64, N = 10, seeds 0–2 (1.0 when the reference
-/// experts are absent, so the callers pass vacuously there).
+/// Mean normalized return of OVI, width 64, N = 10, seeds 0–2, with the authors' expert.
 fn mean_ovi_width64_n10(offline_trajectories: Option<usize>) -> f64 {
-    let Some(expert) = common::paper_expert("ppo_CartPole_v1.zip") else {
-        return 1.0;
+    let expert = common::paper_expert("ppo_CartPole_v1.zip");
+    let common = ovi_il::CommonConfig {
+        offline_trajectories,
+        ..Default::default()
     };
-    let ctx = EnvContext::build(
-        "CartPole-v1",
-        &expert,
-        None,
-        &ovi_il::CommonConfig {
-            offline_trajectories,
-            ..Default::default()
-        },
-    )
-    .unwrap();
+    let ctx = EnvContext::build("CartPole-v1", &expert, None, &common).unwrap();
     let cfg = IlConfig::default();
     let mut total = 0.0;
     for seed in 0..3 {
-        let o = run(
-            &ctx,
-            &expert,
-            &RunSpec {
-                algo: Algo::Ovi,
-                width: 64,
-                n_traj: 10,
-                seed,
-            },
-            &cfg,
-        )
-        .unwrap();
+        let o = run(&ctx, &expert, &spec(Algo::Ovi, 64, 10, seed), &cfg).unwrap();
         eprintln!("seed {seed}: return {} normalized {}", o.ret, o.normalized);
         total += o.normalized;
     }

@@ -1,10 +1,30 @@
-// Shared by the tests and the example: the paper's SB3 experts as oracles.
+// Shared by the tests: the experts as oracles — the shipped ones (compiled into ovi-expert,
+// so every clone has them) and the paper authors' SB3 zips (only beside the workspace).
 #![allow(dead_code)]
+use ovi_expert::Expert;
 use ovi_il::ExpertOracle;
 use ovi_sb3::{load_sb3_zip, Sb3Model};
+use std::path::PathBuf;
 
-#[path = "../../ovi-sb3/tests/support/reference.rs"]
-mod support;
+/// A shipped expert through the learners' oracle trait.
+pub struct Shipped(pub Expert);
+
+impl ExpertOracle for Shipped {
+    fn n_actions(&self) -> usize {
+        self.0.n_actions()
+    }
+    fn action_probs(&self, obs: &[f32], out: &mut [f32]) {
+        self.0.action_probs(obs, out)
+    }
+    fn greedy_action(&self, obs: &[f32]) -> usize {
+        self.0.greedy_action(obs)
+    }
+}
+
+/// The expert ovi ships for `env_id`.
+pub fn shipped_expert(env_id: &str) -> Shipped {
+    Shipped(Expert::shipped(env_id).expect("a shipped expert"))
+}
 
 pub struct Sb3Ppo(pub Sb3Model);
 
@@ -25,8 +45,17 @@ impl ExpertOracle for Sb3Ppo {
     }
 }
 
-/// The authors' expert for `file`, or None (with a note) when the reference data is absent.
-pub fn paper_expert(file: &str) -> Option<Sb3Ppo> {
-    let p = support::reference_expert(file)?;
-    Some(Sb3Ppo(load_sb3_zip(&p).expect("load SB3 zip")))
+/// The paper authors' expert `file` from `shared/reference/experts/` beside the workspace.
+/// Tests that call this are `#[ignore]`d with a reason that says they need it, and fail
+/// (never pass vacuously) when it is absent.
+pub fn paper_expert(file: &str) -> Sb3Ppo {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/reference/experts")
+        .join(file);
+    assert!(
+        p.exists(),
+        "{} is absent: this test needs the paper's reference experts",
+        p.display()
+    );
+    Sb3Ppo(load_sb3_zip(&p).expect("load SB3 zip"))
 }

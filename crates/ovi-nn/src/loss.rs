@@ -103,6 +103,30 @@ multiversion! {
     }
 }
 
+/// Row-wise softmax of a row-major `[n × a]` matrix in place, with the platform's `expf`
+/// (`f32::exp`) rather than [`softmax`]'s polynomial. OVI's and SPOIL's policy targets
+/// (softmax(ηQ), the mirror-ascent target) have always been computed this way; moving them to
+/// the fast kernel would change the last bits of every recorded OVI and SPOIL result.
+pub fn softmax_in_place_libm(x: &mut [f32], a: usize) -> Result<()> {
+    if a == 0 || !x.len().is_multiple_of(a) {
+        return Err(NnError::Value {
+            what: "softmax columns",
+            msg: format!("{a} does not divide {}", x.len()),
+        });
+    }
+    for row in x.chunks_exact_mut(a) {
+        let m = row.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+        let mut s = 0.0f32;
+        for v in row.iter_mut() {
+            *v = (*v - m).exp();
+            s += *v;
+        }
+        let inv = 1.0 / s;
+        row.iter_mut().for_each(|v| *v *= inv);
+    }
+    Ok(())
+}
+
 /// Row-wise log-softmax of a row-major `[n × a]` matrix.
 pub fn log_softmax(logits: &[f32], a: usize, out: &mut [f32]) -> Result<()> {
     check_len("log_softmax out", out.len(), logits.len())?;
@@ -468,20 +492,26 @@ pub fn huber_selected(
     })
 }
 
-/// `F.mse_loss(returns, values)` for a value head `[n × 1]` (SB3 PPO's value loss,
-/// before `vf_coef`). Gradient 2(v − r)/n.
-pub fn value_mse(values: &[f32], returns: &[f32], grad: &mut [f32]) -> Result<f32> {
-    let n = values.len();
-    check_len("value_mse returns", returns.len(), n)?;
+/// `F.mse_loss(output, target)` over every element (any shape, flattened): mean of
+/// (output − target)², gradient 2(output − target)/len.
+pub fn mse(output: &[f32], target: &[f32], grad: &mut [f32]) -> Result<f32> {
+    let n = output.len();
+    check_len("mse target", target.len(), n)?;
     check_len("grad", grad.len(), n)?;
     let inv_n = 1.0 / n as f32;
     let mut total = 0.0f64;
-    for ((g, &v), &r) in grad.iter_mut().zip(values).zip(returns) {
+    for ((g, &v), &r) in grad.iter_mut().zip(output).zip(target) {
         let d = v - r;
         total += (d * d) as f64;
         *g = 2.0 * d * inv_n;
     }
     Ok((total / n.max(1) as f64) as f32)
+}
+
+/// `F.mse_loss(returns, values)` for a value head `[n × 1]` (SB3 PPO's value loss,
+/// before `vf_coef`). Gradient 2(v − r)/n.
+pub fn value_mse(values: &[f32], returns: &[f32], grad: &mut [f32]) -> Result<f32> {
+    mse(values, returns, grad)
 }
 
 /// Components of [`ppo_clipped`]'s loss and SB3's logged diagnostics.

@@ -1,0 +1,33 @@
+//! Behavioural cloning (Pomerleau 1991; the paper's offline baseline, L2449): maximum
+//! likelihood of the expert's actions on the offline expert data, full-batch Adam steps.
+
+use super::{Policy, Trained};
+use crate::config::IlConfig;
+use crate::context::EnvContext;
+use crate::learner::{Learner, LearnerShape};
+use crate::{IlError, RunSpec};
+
+pub(crate) fn train(ctx: &EnvContext, spec: &RunSpec, cfg: &IlConfig) -> Result<Trained, IlError> {
+    let c = &cfg.bc;
+    let offline = ctx.budget(spec.n_traj).offline;
+    let shape = LearnerShape {
+        width: spec.width,
+        hidden_layers: cfg.common.hidden_layers,
+        policy_lr: c.lr,
+        q_lr: None,
+        rows_hint: offline.len(),
+    };
+    let mut learner = Learner::new(ctx, &shape, spec.seed)?;
+    // Authors' code ("alg6"): 100 steps (Pendulum 1500) unless `bc.steps` is set.
+    let steps = c.steps.unwrap_or(ctx.defaults.bc_steps);
+    if !offline.is_empty() {
+        learner.fit_labels(&offline, steps, false)?;
+    }
+    Ok(Trained {
+        policy: Policy(learner),
+        expert_queries: 0,
+        offline_samples: offline.len(),
+        env_steps: 0,
+        dataset_size: offline.len(),
+    })
+}

@@ -1,0 +1,39 @@
+//! The four learners, one file each, readable beside the paper. Each trains a learner on one
+//! run's budget and hands back a [`Trained`]; [`crate::train`] dispatches, [`crate::run`]
+//! also evaluates.
+
+pub(crate) mod bc;
+pub(crate) mod dagger;
+pub(crate) mod ovi;
+pub(crate) mod spoil;
+
+use crate::learner::Learner;
+use crate::IlError;
+
+/// A trained policy network.
+pub struct Policy(pub(crate) Learner);
+
+impl Policy {
+    /// The greedy action at one observation.
+    pub fn greedy_action(&mut self, obs: &[f32]) -> Result<usize, IlError> {
+        self.0.greedy(obs)
+    }
+
+    /// The logits at `n` row-major observations (`n × n_actions`, row-major).
+    pub fn logits(&mut self, obs: &[f32], n: usize) -> Result<Vec<f32>, IlError> {
+        Ok(self.0.policy_logits(obs, n)?.to_vec())
+    }
+}
+
+/// A trained policy and what its training used.
+pub struct Trained {
+    pub policy: Policy,
+    /// Expert labels obtained by interaction (learner/mixture roll-outs).
+    pub expert_queries: usize,
+    /// Offline expert samples used.
+    pub offline_samples: usize,
+    /// Environment steps of the data collection.
+    pub env_steps: usize,
+    /// Size of the final training set.
+    pub dataset_size: usize,
+}

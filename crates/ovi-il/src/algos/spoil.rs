@@ -1,0 +1,47 @@
+//! SPOIL (Moulin et al. 2025; the paper's offline baseline, L2449): OVI's Q step and policy
+//! step iterated on the offline expert data alone — no interaction, no rounds.
+
+use super::{Policy, Trained};
+use crate::config::{IlConfig, StepOrder};
+use crate::context::EnvContext;
+use crate::learner::{Learner, LearnerShape};
+use crate::{IlError, RunSpec};
+
+pub(crate) fn train(ctx: &EnvContext, spec: &RunSpec, cfg: &IlConfig) -> Result<Trained, IlError> {
+    let c = &cfg.spoil;
+    let offline = ctx.budget(spec.n_traj).offline;
+    let shape = LearnerShape {
+        width: spec.width,
+        hidden_layers: cfg.common.hidden_layers,
+        policy_lr: c.policy_lr,
+        q_lr: Some(c.q_lr),
+        rows_hint: offline.len(),
+    };
+    let mut learner = Learner::new(ctx, &shape, spec.seed)?;
+    // Authors' code ("alg5"): 100 iterations (Pendulum 200) unless `spoil.iterations` is set.
+    let iterations = c.iterations.unwrap_or(ctx.defaults.spoil_iterations);
+    if !offline.is_empty() {
+        for _ in 0..iterations {
+            // Authors' code: Q step first, softmax policy target (`spoil.step_order`,
+            // `spoil.policy_step` select the alternatives).
+            match c.step_order {
+                StepOrder::QFirst => {
+                    learner.q_step(&offline, c.q_steps)?;
+                    learner.policy_step(&offline, c.policy_steps, c.eta, c.policy_step)?;
+                }
+                StepOrder::PolicyFirst => {
+                    learner.refresh_policy_logits(&offline)?;
+                    learner.policy_step(&offline, c.policy_steps, c.eta, c.policy_step)?;
+                    learner.q_step(&offline, c.q_steps)?;
+                }
+            }
+        }
+    }
+    Ok(Trained {
+        policy: Policy(learner),
+        expert_queries: 0,
+        offline_samples: offline.len(),
+        env_steps: 0,
+        dataset_size: offline.len(),
+    })
+}

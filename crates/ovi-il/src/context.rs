@@ -1,0 +1,279 @@
+//! What every run on one (environment, expert) shares: the measured expert (τ_E, R_E) and the
+//! offline expert dataset, built once per sweep and read by all its runs; plus the seeding
+//! and evaluation helpers the algorithms use.
+
+use crate::config::{env_defaults, CommonConfig, EnvDefaults};
+use crate::data::Dataset;
+use crate::oracle::{sample_probs, ExpertOracle};
+use crate::IlError;
+use ovi_envs::{make_with, Action, Env};
+use rand_chacha::ChaCha8Rng;
+use rand_core::{Rng, SeedableRng};
+
+type Result<T> = std::result::Result<T, IlError>;
+
+/// Episodes of the greedy expert whose mean length is the expert's episode length
+/// (authors' `measure_mean_traj_len`: 200 episodes after `reset(seed=0)`).
+const EXPERT_LENGTH_EPISODES: usize = 200;
+/// Episodes of the greedy expert whose mean return is R_E (the authors evaluate 10).
+const EXPERT_RETURN_EPISODES: usize = 10;
+
+/// Everything fixed per (environment, expert): measured expert statistics and the offline
+/// expert dataset, built once and shared (read-only) by every run of a sweep.
+#[derive(Clone, Debug)]
+pub struct EnvContext {
+    pub defaults: EnvDefaults,
+    pub obs_dim: usize,
+    pub n_actions: usize,
+    /// Subsampling frequency f in use.
+    pub subsample: usize,
+    /// Mean length of 200 deterministic expert episodes from seed 0 (authors'
+    /// `measure_mean_traj_len`); τ_E = ⌊N × this⌋.
+    pub mean_expert_len: f64,
+    /// R_E: mean return of the deterministic expert over 10 episodes from seed 0.
+    pub expert_return: f64,
+    /// N_max of the offline dataset (prefixes serve smaller N).
+    pub n_max: usize,
+    /// The offline expert dataset: τ_E(N_max) env steps of the stochastic expert from seed 0,
+    /// every f-th state of each episode labelled with the action the expert took.
+    pub offline: Dataset,
+}
+
+/// What one run with budget N may use (the authors' accounting).
+pub(crate) struct Budget {
+    /// N rounds of the interactive algorithms.
+    pub rounds: usize,
+    /// ⌊τ_E/N⌋ env steps per round.
+    pub per_round: usize,
+    /// The offline expert data for N (the first N/N_max of the offline dataset).
+    pub offline: Dataset,
+    /// Rows an interactive run's aggregate may reach (network buffers are sized for it).
+    pub interactive_rows: usize,
+}
+
+/// Splitmix64: derives independent streams (network inits, sampling) from one run seed.
+pub fn mix_seed(seed: u64, tag: u64) -> u64 {
+    let mut z = seed ^ tag.wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// A uniform draw in [0, 1) with 53 random bits.
+pub(crate) fn u01(rng: &mut ChaCha8Rng) -> f64 {
+    (rng.next_u64() >> 11) as f64 * (1.0 / 9_007_199_254_740_992.0)
+}
+
+/// Python's `round()` (half to even), which the authors use for the offline prefix length.
+fn round_half_even(x: f64) -> usize {
+    let r = x.round();
+    let v = if (x - x.trunc()).abs() == 0.5 && (r as i64) % 2 != 0 {
+        r - x.signum()
+    } else {
+        r
+    };
+    v.max(0.0) as usize
+}
+
+pub(crate) fn make_env(d: &EnvDefaults) -> Result<Box<dyn Env>> {
+    Ok(make_with(d.id, d.discretize)?)
+}
+
+/// One expert label: an action sampled from the expert's distribution at `obs`.
+pub(crate) fn sample_expert(
+    expert: &dyn ExpertOracle,
+    obs: &[f32],
+    probs: &mut [f32],
+    rng: &mut ChaCha8Rng,
+) -> usize {
+    expert.action_probs(obs, probs);
+    sample_probs(probs, u01(rng))
+}
+
+/// Runs `episodes` episodes after one `reset(seed)`, as the authors' evaluation does
+/// (`env.reset(seed=seed)`, then `env.reset()` per episode); returns each episode's return.
+pub fn evaluate(
+    d: &EnvDefaults,
+    seed: u64,
+    episodes: usize,
+    mut act: impl FnMut(&[f32]) -> Result<usize>,
+) -> Result<Vec<f64>> {
+    let mut env = make_env(d)?;
+    env.reset(Some(seed));
+    let mut returns = Vec::with_capacity(episodes);
+    for _ in 0..episodes {
+        let mut obs = env.reset(None);
+        let mut ret = 0.0;
+        loop {
+            let a = act(&obs)?;
+            let o = env.step_into(&Action::Discrete(a), &mut obs)?;
+            ret += o.reward;
+            if o.terminated || o.truncated {
+                break;
+            }
+        }
+        returns.push(ret);
+    }
+    Ok(returns)
+}
+
+impl EnvContext {
+    /// Measures the expert and collects the offline dataset. `n_max` overrides the env
+    /// default (it is raised to at least the paper's N_max); of `common`, `subsample`,
+    /// `offline_trajectories` and `offline_seed` shape the collection (the rest is unused here).
+    pub fn build(
+        env_id: &str,
+        expert: &dyn ExpertOracle,
+        n_max: Option<usize>,
+        common: &CommonConfig,
+    ) -> Result<EnvContext> {
+        let defaults = env_defaults(env_id).ok_or_else(|| {
+            IlError::Invalid(format!(
+                "env {env_id:?}: no paper protocol (known: {})",
+                crate::PAPER_ENVS.join(", ")
+            ))
+        })?;
+        let mut env = make_env(&defaults)?;
+        let obs_dim = env.observation_space().dim();
+        let n_actions = match env.action_space() {
+            ovi_envs::Space::Discrete(n) => n,
+            s => {
+                return Err(IlError::Invalid(format!(
+                    "env {env_id}: action space {s:?} is not discrete"
+                )))
+            }
+        };
+        if expert.n_actions() != n_actions {
+            return Err(IlError::Invalid(format!(
+                "expert has {} actions, env {env_id} has {n_actions}",
+                expert.n_actions()
+            )));
+        }
+        let subsample = common.subsample.unwrap_or(defaults.subsample);
+        if subsample == 0 {
+            return Err(IlError::Invalid("subsample: must be ≥ 1".into()));
+        }
+        if common.offline_trajectories == Some(0) {
+            return Err(IlError::Invalid("offline_trajectories: must be ≥ 1".into()));
+        }
+        let n_max = n_max.unwrap_or(0).max(defaults.n_max());
+        let mean_expert_len = mean_expert_length(env.as_mut(), expert)?;
+        let returns = evaluate(&defaults, 0, EXPERT_RETURN_EPISODES, |o| {
+            Ok(expert.greedy_action(o))
+        })?;
+        let expert_return = returns.iter().sum::<f64>() / returns.len() as f64;
+        // τ_E(N_max) steps of the stochastic expert (or of `offline_trajectories` when set).
+        let steps = (common.offline_trajectories.unwrap_or(n_max) as f64 * mean_expert_len) as usize;
+        let offline = collect_offline(
+            env.as_mut(),
+            expert,
+            steps,
+            subsample,
+            common.offline_seed,
+            obs_dim,
+        )?;
+        Ok(EnvContext {
+            defaults,
+            obs_dim,
+            n_actions,
+            subsample,
+            mean_expert_len,
+            expert_return,
+            n_max,
+            offline,
+        })
+    }
+
+    /// τ_E = ⌊N × mean expert episode length⌋ (authors: `int(N * mean_traj_len)`).
+    pub fn tau_e(&self, n_traj: usize) -> usize {
+        (n_traj as f64 * self.mean_expert_len) as usize
+    }
+
+    /// The offline dataset for budget N: its first round(len·N/N_max) samples.
+    pub fn offline_prefix(&self, n_traj: usize) -> Dataset {
+        self.offline.prefix(round_half_even(
+            self.offline.len() as f64 * n_traj as f64 / self.n_max as f64,
+        ))
+    }
+
+    /// The budget of a run with N = `n_traj`.
+    pub(crate) fn budget(&self, n_traj: usize) -> Budget {
+        let tau_e = self.tau_e(n_traj);
+        let offline = self.offline_prefix(n_traj);
+        let interactive_rows = offline.len().max(tau_e / self.subsample.max(1) + tau_e);
+        Budget {
+            rounds: n_traj,
+            per_round: tau_e / n_traj,
+            offline,
+            interactive_rows,
+        }
+    }
+
+    /// (R − R_bad)/(R_E − R_bad).
+    pub fn normalize(&self, ret: f64) -> f64 {
+        (ret - self.defaults.r_bad) / (self.expert_return - self.defaults.r_bad)
+    }
+}
+
+/// Mean length of the greedy expert's episodes after `reset(seed=0)`.
+fn mean_expert_length(env: &mut dyn Env, expert: &dyn ExpertOracle) -> Result<f64> {
+    env.reset(Some(0));
+    let mut total_len = 0usize;
+    for _ in 0..EXPERT_LENGTH_EPISODES {
+        let mut obs = env.reset(None);
+        loop {
+            total_len += 1;
+            let o = env.step_into(&Action::Discrete(expert.greedy_action(&obs)), &mut obs)?;
+            if o.terminated || o.truncated {
+                break;
+            }
+        }
+    }
+    Ok(total_len as f64 / EXPERT_LENGTH_EPISODES as f64)
+}
+
+/// The offline dataset: `steps` env steps of the stochastic expert after `reset(seed)`, every
+/// f-th state of each episode labelled with the action the expert took there.
+fn collect_offline(
+    env: &mut dyn Env,
+    expert: &dyn ExpertOracle,
+    steps: usize,
+    subsample: usize,
+    seed: u64,
+    obs_dim: usize,
+) -> Result<Dataset> {
+    let mut rng = ChaCha8Rng::seed_from_u64(mix_seed(seed, 0x0FF1));
+    let mut probs = vec![0.0; expert.n_actions()];
+    let mut offline = Dataset::new(obs_dim);
+    env.reset(Some(seed));
+    let mut obs = env.reset(None);
+    let mut t = 0usize;
+    for _ in 0..steps {
+        let a = sample_expert(expert, &obs, &mut probs, &mut rng);
+        if t.is_multiple_of(subsample) {
+            offline.push(&obs, a);
+        }
+        let o = env.step_into(&Action::Discrete(a), &mut obs)?;
+        t += 1;
+        if o.terminated || o.truncated {
+            obs = env.reset(None);
+            t = 0;
+        }
+    }
+    Ok(offline)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn python_round() {
+        assert_eq!(round_half_even(2.5), 2);
+        assert_eq!(round_half_even(3.5), 4);
+        assert_eq!(round_half_even(3.4), 3);
+        assert_eq!(round_half_even(0.5), 0);
+        assert_eq!(round_half_even(200.0), 200);
+    }
+}

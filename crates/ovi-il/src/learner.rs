@@ -1,0 +1,168 @@
+//! The learner's networks and their update steps, shared by the four algorithms: the Q step
+//! and policy step of OVI and SPOIL (`alg:approximateOVI`), and the cross-entropy fit to expert
+//! labels of BC and DAgger. Networks are the authors': `hidden_layers` tanh layers of `width`
+//! units, PyTorch's default init, Adam, full-batch steps.
+
+use crate::config::PolicyStep;
+use crate::context::{mix_seed, EnvContext};
+use crate::data::Dataset;
+use crate::IlError;
+use ovi_nn::{loss, Activation, AdamConfig, Mlp, Trainer};
+
+type Result<T> = std::result::Result<T, IlError>;
+
+/// Seed tags of the two networks' initializations (distinct streams of one run seed).
+const POLICY_INIT: u64 = 1;
+const Q_INIT: u64 = 2;
+
+/// The learner's networks and every buffer the inner loops need, allocated once.
+pub(crate) struct Learner {
+    policy: Trainer,
+    /// OVI and SPOIL only.
+    q: Option<Trainer>,
+    n_actions: usize,
+    /// π_k's logits and probabilities on the current dataset (fixed within an inner iteration).
+    pi_logits: Vec<f32>,
+    pi_probs: Vec<f32>,
+    /// The policy target (softmax(ηQ), the mirror-ascent target, or ηQ).
+    target: Vec<f32>,
+}
+
+fn no_q_network() -> IlError {
+    IlError::Invalid("the Q step needs a learner built with a Q network".into())
+}
+
+/// The network shape and optimizer settings of one learner.
+pub(crate) struct LearnerShape {
+    pub width: usize,
+    pub hidden_layers: usize,
+    pub policy_lr: f64,
+    /// `Some(lr)`: also a Q network (OVI, SPOIL).
+    pub q_lr: Option<f64>,
+    /// Rows the training batches are expected to reach (buffers are sized for it).
+    pub rows_hint: usize,
+}
+
+impl Learner {
+    pub fn new(ctx: &EnvContext, shape: &LearnerShape, seed: u64) -> Result<Self> {
+        let mut sizes = vec![ctx.obs_dim];
+        sizes.extend(std::iter::repeat_n(shape.width, shape.hidden_layers));
+        sizes.push(ctx.n_actions);
+        let network = |tag| Mlp::torch_default(&sizes, Activation::Tanh, mix_seed(seed, tag));
+        let policy = Trainer::new(
+            network(POLICY_INIT)?,
+            AdamConfig::adam(shape.policy_lr),
+            shape.rows_hint,
+        )?;
+        let q = match shape.q_lr {
+            Some(lr) => Some(Trainer::new(
+                network(Q_INIT)?,
+                AdamConfig::adam(lr),
+                shape.rows_hint,
+            )?),
+            None => None,
+        };
+        Ok(Learner {
+            policy,
+            q,
+            n_actions: ctx.n_actions,
+            pi_logits: Vec::new(),
+            pi_probs: Vec::new(),
+            target: Vec::new(),
+        })
+    }
+
+    /// The policy's greedy action at `obs` (roll-outs and evaluation).
+    pub fn greedy(&mut self, obs: &[f32]) -> Result<usize> {
+        Ok(loss::argmax(self.policy.forward(obs, 1)?))
+    }
+
+    /// The policy's logits at `n` row-major observations.
+    pub fn policy_logits(&mut self, obs: &[f32], n: usize) -> Result<&[f32]> {
+        Ok(self.policy.forward(obs, n)?)
+    }
+
+    /// Stores π_k's logits and probabilities on `data` (the Q step does this itself; the
+    /// policy-first order needs π_k before its policy step).
+    pub fn refresh_policy_logits(&mut self, data: &Dataset) -> Result<()> {
+        let (n, a) = (data.len(), self.n_actions);
+        let logits = self.policy.forward(&data.obs, n)?;
+        self.pi_logits.clear();
+        self.pi_logits.extend_from_slice(logits);
+        self.pi_probs.resize(n * a, 0.0);
+        loss::softmax(&self.pi_logits, a, &mut self.pi_probs)?;
+        Ok(())
+    }
+
+    /// The Q step: `steps` Adam steps on the Q network (one persistent Adam) maximizing
+    /// mean(Q(s, a_E) − Σ_a π_k(a|s) Q(s, a)) over `data`, with π_k's probabilities computed
+    /// once (they do not change during the Q update).
+    pub fn q_step(&mut self, data: &Dataset, steps: usize) -> Result<()> {
+        let (n, a) = (data.len(), self.n_actions);
+        self.refresh_policy_logits(data)?;
+        let probs = &self.pi_probs;
+        let q = self.q.as_mut().ok_or_else(no_q_network)?;
+        // The first step reuses the forward pass that built the last policy target, when it
+        // was on this same dataset (the Q network has not changed since).
+        for _ in 0..steps {
+            q.step_after_forward(&data.obs, n, |out, d| {
+                loss::ovi_linear_loss(out, n, a, &data.actions, probs, d)
+            })?;
+        }
+        Ok(())
+    }
+
+    /// The policy step: fits the policy (warm-started, fresh Adam) for `steps` Adam steps to
+    /// the `mode` target built from the current Q (computed once, since Q is fixed during it).
+    pub fn policy_step(&mut self, data: &Dataset, steps: usize, eta: f32, mode: PolicyStep) -> Result<()> {
+        let (n, a) = (data.len(), self.n_actions);
+        let qv = self.q.as_mut().ok_or_else(no_q_network)?.forward(&data.obs, n)?;
+        self.target.clear();
+        match mode {
+            PolicyStep::Softmax => {
+                self.target.extend(qv.iter().map(|&v| eta * v));
+                loss::softmax_in_place_libm(&mut self.target, a)?;
+            }
+            PolicyStep::MirrorAscent => {
+                // log π_k + ηQ, up to a per-row constant (the log-partition of π_k's logits).
+                self.target
+                    .extend(qv.iter().zip(&self.pi_logits).map(|(&v, &z)| z + eta * v));
+                loss::softmax_in_place_libm(&mut self.target, a)?;
+            }
+            PolicyStep::SoftDqn => self.target.extend(qv.iter().map(|&v| eta * v)),
+        }
+        self.policy.opt.reset();
+        let target = &self.target;
+        // The first step reuses π_k's forward pass from `q_step` on this same dataset
+        // (`step_after_forward` checks that it was the last forward and runs it otherwise).
+        for _ in 0..steps {
+            match mode {
+                PolicyStep::SoftDqn => {
+                    self.policy
+                        .step_after_forward(&data.obs, n, |z, d| loss::mse(z, target, d))?;
+                }
+                PolicyStep::Softmax | PolicyStep::MirrorAscent => {
+                    self.policy.step_after_forward(&data.obs, n, |z, d| {
+                        loss::cross_entropy_soft_grad(z, n, a, target, d)
+                    })?;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Fits the policy to the expert's labels (BC, DAgger): `steps` full-batch Adam steps of
+    /// cross-entropy, with a fresh Adam if `fresh_adam`.
+    pub fn fit_labels(&mut self, data: &Dataset, steps: usize, fresh_adam: bool) -> Result<()> {
+        let (n, a) = (data.len(), self.n_actions);
+        if fresh_adam {
+            self.policy.opt.reset();
+        }
+        for _ in 0..steps {
+            self.policy.step(&data.obs, n, |z, d| {
+                loss::cross_entropy(z, n, a, &data.actions, d)
+            })?;
+        }
+        Ok(())
+    }
+}

@@ -3,7 +3,7 @@
 training loop vs `ovi run`, side by side in the same run, one thread each.
 
 The PyTorch side is our own re-implementation of the loop the paper's code runs (its
-structure as issue 5 and PAPER-MAP §7 describe it), including what that code does that ovi
+structure as issue 5 describes it), including what that code does that ovi
 avoids: π_k's probabilities are recomputed under no_grad at every one of the 10 Q steps,
 every inner iteration builds a fresh policy network from a deep copy of the state dict,
 and the expert is an SB3 `PPO.predict` call at every learner step. Settings: τ_E =

@@ -2,7 +2,7 @@
 //!
 //! OVI's Q-step (alg:interactive_finite-H, line:test) maximizes the empirical loss
 //! `Σ_i [Q_h(x_i, a_i) − Σ_a π(a|x_i) Q_h(x_i, a)]`, which is linear in `Q`. Argmaxes are taken
-//! per stage over the stage projection `Q_h` (PAPER-MAP §1.1). Two classes are provided:
+//! per stage over the stage projection `Q_h` (paper L644). Two classes are provided:
 //! - [`FiniteClass`]: a list of tables `[H][S][A]`; the oracle enumerates the members.
 //! - [`LinearClass`]: `Q_θ,h(x, a) = φ_h(x, a)ᵀθ` with θ in a box or a Euclidean ball; the
 //!   oracle is closed form (sign of the gradient for a box, its direction for a ball).
@@ -10,7 +10,8 @@
 use crate::error::{Result, TabularError};
 use crate::rng::SimRng;
 
-/// How to choose among exact maximizers (the paper allows any maximizer, PAPER-MAP §2.0).
+/// How to choose among exact maximizers (the paper's `Q^k_h ∈ argmax`, line:test of
+/// alg:interactive_finite-H, L660, allows any maximizer).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum TieBreak {

@@ -143,7 +143,7 @@ impl DiscountedMdp {
             .collect()
     }
 
-    /// A draw from `d^π_γ` by a geometric roll-out (PAPER-MAP §6.11): `T` with
+    /// A draw from `d^π_γ` by a geometric roll-out (the paper's "geometric rollout", L4108): `T` with
     /// `P(T = t) = (1−γ)γ^t`, then `T` steps of `π` from `x_0 ~ ν0`. Returns `(x_T, T)`.
     pub fn sample_occupancy(&self, pi: &Policy, rng: &mut SimRng) -> (usize, u64) {
         let mut s = rng.categorical(&self.initial);

@@ -1,7 +1,9 @@
-//! The paper's concrete instances (PAPER-MAP §3) with their value classes, plus random MDPs.
+//! The paper's concrete instances (fig:hardMDPenv, fig:extended_hard,
+//! fig:reward-realizability-hard-family, app:hard-decoder-exbmdp, thm:suboptimalrelaxed) with
+//! their value classes, plus random MDPs.
 //!
 //! Rewards use the paper's shifted convention: the centered rewards in `[−1, 0]` plus 1, so
-//! every reward is in `[0, 1]`, returns are in `[0, H]` and `Q_max = H` (L3543; PAPER-MAP §6.4).
+//! every reward is in `[0, 1]`, returns are in `[0, H]` and `Q_max = H` (L3547).
 //! The shift is action-independent, so policies, gaps and comparisons are unchanged. Actions
 //! `0` and `1` are the paper's `a_1 ≡ "+"` and `a_2 ≡ "−"`.
 

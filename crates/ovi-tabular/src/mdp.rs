@@ -465,8 +465,9 @@ pub const TV_MAX_TRAJECTORIES: usize = 20_000_000;
 
 /// Exact trajectory-level total variation between the laws of two policies:
 /// `D_TV = ½ Σ_τ |P^π(τ) − P^{π'}(τ)|` over full trajectories
-/// `τ = (x_1, a_1, …, x_H, a_H)`, the final action included (the paper never defines D_TV;
-/// this is the natural reading, PAPER-MAP §6.1; the authors' code plots twice this value).
+/// `τ = (x_1, a_1, …, x_H, a_H)`, the final action included (the paper never defines D_TV,
+/// fig:section4_experiments L817–L823; this is the natural reading; the authors' code plots
+/// twice this value).
 ///
 /// Computed by enumerating every trajectory with positive probability under either policy;
 /// fails with [`TabularError::TooLarge`] beyond [`TV_MAX_TRAJECTORIES`] leaves.

@@ -1,4 +1,4 @@
-//! Softmax iterates evaluated lazily from the list of chosen Q's (PAPER-MAP §2.0).
+//! Softmax iterates evaluated lazily from the list of chosen Q's (eq:updates-pi-first, L2974).
 //!
 //! The policy player's iterate at stage `h` is `π^k_h = softmax(η_k Σ_{j<k} Q^j_h)`; with a
 //! constant `η` this is exactly OVI's mirror-descent step `π^{k+1} ∝ π^k exp(η Q^k)`, and with

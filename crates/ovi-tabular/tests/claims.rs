@@ -1,5 +1,7 @@
-//! The paper's closed-form claims on its instances (PAPER-MAP §5: #9, #10, #14, #16, #19, #20,
-//! #22) and the algorithms' guarantees at the theorems' parameters.
+//! The paper's closed-form claims on its instances (thm:lower L813 / fig:exp1 L2416: SPOIL's 1/4
+//! and OVI's gap; thm:lower_any_algo L767: BC's gap and OVI's trajectory TV,
+//! fig:section4_experiments L821; app:hard-decoder-exbmdp L2180; thm:suboptimalrelaxed L2161)
+//! and the algorithms' guarantees at the theorems' parameters.
 
 use ovi_tabular::algos::bc::behavior_cloning;
 use ovi_tabular::algos::dagger::{dagger, DaggerConfig};

@@ -1,5 +1,5 @@
-//! The performance-difference lemma (lem:performance-difference, L2896; PAPER-MAP §5 #1, #2)
-//! holds exactly on random MDPs and policies.
+//! The performance-difference lemma (lem:performance-difference, L2896; its discounted form in
+//! the proof of thm:Qfirst_infinite, L4130–L4133) holds exactly on random MDPs and policies.
 
 use ovi_tabular::discounted::DiscountedMdp;
 use ovi_tabular::instances::random;

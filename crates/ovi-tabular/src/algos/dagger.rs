@@ -6,7 +6,8 @@
 //! and the current learner's otherwise; every visited state is labelled by one expert query
 //! and aggregated. The learner is the tabular BC fit (empirical frequencies, uniform where
 //! unseen) of all data so far. The paper fixes no mixing schedule; the default `beta0 = 0`
-//! (pure learner roll-outs) is what the authors' tabular experiment does (PAPER-MAP §7).
+//! (pure learner roll-outs) is what the authors' tabular experiment does (github.com/lviano/ovi
+//! `hard_mdp_experiment/`, experiment 3).
 
 use super::bc::frequencies_to_policy;
 use crate::error::{Result, TabularError};

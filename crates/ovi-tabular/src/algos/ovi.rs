@@ -30,7 +30,7 @@ pub struct OviConfig {
 }
 
 impl Default for OviConfig {
-    /// The authors' fig:exp1 settings (PAPER-MAP §7: K = 500, η = 2), τ_E = 50. The paper
+    /// The authors' fig:exp1 settings (their code's "experiment 1": K = 500, η = 2), τ_E = 50. The paper
     /// gives no default; [`OviConfig::theorem`] gives the theorem's settings.
     fn default() -> Self {
         OviConfig {

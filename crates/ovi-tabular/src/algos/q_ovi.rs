@@ -5,7 +5,7 @@
 //! weighted average `Q̄^k_h = Σ_Q w^k_h(Q) Q`. Each round draws one fresh `x^k_h ~ d^{π_out}_h`,
 //! queries `a^k_E,h`, and updates `w^{k+1}_h(Q) ∝ w^k_h(Q) exp(η [Q(x, a_E) − Q(x, π^k_h)])`.
 //! Output: `π_out,h = (1/K) Σ_k π^k_h`. `H·K` queries in all.
-//! Greedy ties: the paper allows any maximizing distribution (PAPER-MAP §6.10);
+//! Greedy ties: the paper's step is `∈ argmax`, so any maximizing distribution is allowed;
 //! [`TieBreak::Uniform`] (the default here) plays the uniform law over the maximizers,
 //! [`TieBreak::First`] the lowest-index maximizer.
 

@@ -1,8 +1,8 @@
 //! SPOIL as analysed in the paper — thm:SPOIL / thm:SPOIL_tighter (L4198–L4218, L4473–L4666):
 //! alg:arbitrary_nu with `d_h = d^E_h`, realised by an offline dataset of expert trajectories.
 //!
-//! The `n` trajectories give the `n` samples of every stage (ambiguity 16 in PAPER-MAP §6: i.i.d.
-//! within a stage, dependent across stages — "H·τ_E precollected samples", L4664). Because `d`
+//! The `n` trajectories give the `n` samples of every stage (the paper is silent on this; i.i.d.
+//! within a stage, dependent across stages — "H·τ_E precollected expert samples", L4663). Because `d`
 //! does not depend on `π_out`, stages are independent. The output is a value-induced policy,
 //! so on the thm:lower family its average gap is 1/4 whatever the data (thm:lower).
 
@@ -24,7 +24,7 @@ pub struct SpoilConfig {
 }
 
 impl Default for SpoilConfig {
-    /// The authors' fig:exp1 baseline (PAPER-MAP §7): K = 50, constant η = 0.5, ties to the
+    /// The authors' fig:exp1 baseline (their code's "experiment 1"): K = 50, constant η = 0.5, ties to the
     /// first class member. [`SpoilConfig::theorem`] gives the analysed FTRL settings.
     fn default() -> Self {
         SpoilConfig {

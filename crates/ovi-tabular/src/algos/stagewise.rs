@@ -14,7 +14,8 @@ pub struct StagewiseRun {
     pub policy: Policy,
     /// The same policy, as chosen Q's per stage (evaluable lazily at any state).
     pub stages: Vec<StageSoftmax>,
-    /// Expert queries made (PAPER-MAP §1.5).
+    /// Expert queries made (one per labelled sample: τ_E per stage, `H·τ_E` for OVI;
+    /// alg:interactive_finite-H L657).
     pub expert_queries: u64,
     /// Environment transitions simulated.
     pub env_steps: u64,

@@ -17,8 +17,9 @@
 //! - [`io`]: safetensors weight files with `nn.Sequential` names and JSON metadata.
 //!
 //! Internally activations are feature-major so every matrix product runs along the batch;
-//! products go to `gemm` or `faer` by shape (measurements in `matmul.rs`). Everything is
-//! single-threaded and deterministic: same inputs and seed give bit-identical results.
+//! products go to `faer` when every dimension is ≥ 16 and to hand-written kernels otherwise
+//! (see `matmul.rs`; measurements in `docs/performance.md`). Everything is single-threaded
+//! and deterministic: same inputs and seed give bit-identical results.
 
 mod error;
 pub mod init;

@@ -2,74 +2,18 @@
 //!
 //! Activations are stored feature-major (`[features × batch]`, batch contiguous), so every
 //! product of a training step has the batch (1430 rows in OVI's CartPole runs) as a long,
-//! unit-stride axis. The crate was chosen by measuring (`tools/matmul-bench`, `cargo run
-//! --release` there; one core, µs per product, batch 1430, a quiet machine):
+//! unit-stride axis. Products whose three dimensions are all ≥ 16 go to `faer`
+//! (single-threaded), the fastest there; the small ones to two hand-written, allocation-free
+//! kernels: [`wide`] (register tiles of 4 (AVX-512) or 2 rows × 32 columns, A broadcast,
+//! for `A·B` along the batch) and [`dots`] / [`dots_avx512`] (blocks of 16-lane dot products
+//! for the weight gradients' batch reductions), plus a scalar fallback for other strides.
+//! `gemm` was as fast on small shapes but allocates on every call, which the engine's
+//! no-allocation rule (`tests/alloc.rs`) forbids.
 //!
-//! ```text
-//! feature-major layout            hand   matrixmultiply   gemm 0.19   faer 0.24
-//! fwd W1[2x4]·Xt[4x1430]          2.35         4.58         1.76        1.18
-//! fwd W2[2x2]·Ht[2x1430]          0.70         3.82         0.29        1.13
-//! dW2 dYt[2x1430]·Htᵀ             0.43        18.42         0.23        4.23
-//! dW1 dYt[2x1430]·Xtᵀ             2.26        16.71         0.63        5.65
-//! dXt W2ᵀ[2x2]·dYt                0.58         3.11         0.43        1.31
-//! fwd W2[8x8]·Ht[8x1430]          9.76         7.49         4.13        2.92
-//! dW2 dYt[8x1430]·Htᵀ             9.20        15.89         4.89        9.62
-//! fwd W1[64x4]·Xt[4x1430]        38.61        19.51        20.32       17.69
-//! fwd W2[64x64]·Ht[64x1430]     771.08        94.89       135.83       91.31
-//! dW2 dYt[64x1430]·Htᵀ          559.88       110.12       149.09       91.43
-//! dW1 dYt[64x1430]·Xtᵀ           28.60        41.38        16.57       35.21
-//! dXt W2ᵀ[64x64]·dYt            668.36        92.83       131.98       93.87
-//! row-major layout (for contrast; batch-major activations)
-//! fwd X[1430x4]·W1ᵀ[4x2]         10.73         5.08         6.63        6.06
-//! dW2 dYᵀ[2x1430]·H[1430x2]       6.47        13.20         2.85        2.35
-//! fwd H[1430x64]·W2ᵀ[64x64]    3785.28       103.40       124.49       76.26
-//! ```
-//!
-//! So: feature-major layout, and `faer` (single-threaded) when all three dimensions are
-//! ≥ 16, where it is the fastest or close to it (≈128 GFLOP/s on the 64×64 layer).
-//! `gemm` won most small shapes, BUT gemm 0.19 allocates on every call of its general path
-//! (`gemm_basic_generic` builds a `vec![false; mc / MR]`), which breaks the engine's
-//! no-allocation rule (caught by `tests/alloc.rs`). The small shapes therefore use the two
-//! hand-written kernels below (a broadcast 4×32 register tile for `A·B` along the batch,
-//! 2×2 blocks of 16-lane dot products for weight gradients), multiversioned for
-//! AVX-512/AVX2/SSE2. Measured with the `ovi-nn` column of `tools/matmul-bench` (machine
-//! under load from parallel builds, so only the ratios mean much), e.g. µs per product:
-//!
-//! ```text
-//!                                  gemm    faer   ovi-nn
-//! fwd W1[2x4]·Xt[4x1430]           4.57    2.99    1.91
-//! fwd W2[2x2]·Ht[2x1430]           1.10    4.16    0.89
-//! dW1 dYt[2x1430]·Xtᵀ              2.49   32.56    3.36
-//! fwd W2[8x8]·Ht[8x1430]          12.66    8.06   13.60
-//! dW2 dYt[8x1430]·Htᵀ             11.31   20.59   18.74
-//! fwd W3[2x64]·Ht[64x1430]        20.27   20.24   28.89
-//! dW1 dYt[64x1430]·Xtᵀ            42.22  100.39   57.49
-//! ```
-//!
-//! i.e. the own kernels were at par with gemm at width 2 and 1.0–1.6× slower at widths
-//! 8–64 (before the unchecked tiles and dot blocks of 2026-12-16 below), allocation-free; the 16-wide shapes were ~2× slower than faer, hence the
-//! threshold of 16.
-//!
-//! Tried and dropped (2026-12-16): replacing faer for the hidden layers' k ≤ 64 products
-//! (forward and input gradient, ≈ 2/3 of faer's time in a width-64 run) by a hand AVX-512
-//! kernel. faer computes each element as an FMA chain from +0 in k order and then adds
-//! C's old value or the bias — verified bit for bit on 1.4 M elements, zeros and negative
-//! zeros included — so such a kernel keeps every result. But on this machine
-//! (Xeon 2.0 GHz: 69–87 GFLOP/s measured with independent AVX-512 FMA chains, quiet)
-//! faer already runs 64×64×n at 45–67 GFLOP/s; the hand kernel (4–6 rows × 64 columns,
-//! intrinsics) reached 33–54 GFLOP/s at n = 2617 (its B rows are strided in memory,
-//! faer packs them). The non-FMA kernels below stay at mul+add on purpose: FMA
-//! would change the bits of every result, the shipped experts' included — and it buys
-//! little. Measured 2026-12-16: the small kernels and `tanh_f32`'s polynomials rewritten
-//! with FMA ran `ovi reproduce gym-grid --seeds 1 --jobs 1` in 164.3 s against 168.9 s for
-//! the mul+add build started at the same moment on the other core (−2.7%); presumably (this
-//! VM exposes no hardware counters to confirm it) a width-64 step
-//! streams its 64 × batch activations from L3, so fewer arithmetic instructions hardly
-//! show. What did show, a little: the unchecked `wide` tiles and the 4 × 4 dot blocks below
-//! together, 205.3 s → 196.6 s on the same grid paired the same way (`bench/ab_grid.sh`).
-//! Also tried and dropped: fusing tanh into the `wide` tile store and the tanh gradient into
-//! the bias-gradient pass (saving a pass over each 64 × batch array) made the width-64 runs
-//! slower (127.9 s → 143.4 s of that grid's width-64 runs, paired).
+//! The own kernels use mul + add, never FMA, and fix their lane counts and summation order,
+//! so results are bit-identical whatever the instruction set and the batch size. The
+//! measurements behind these choices (`tools/matmul-bench`, the FMA and fusion experiments
+//! that were dropped) are in `docs/performance.md`.
 
 use crate::simd::multiversion;
 
@@ -203,7 +147,7 @@ multiversion! {
 fn wide(m: usize, k: usize, n: usize, a: Op<'_>, b: &[f32], ldb: usize, c: &mut [f32], ldc: usize, init: Init<'_>) {
     let tiled = n / NR * NR;
     // Row tiles of 4 (8 accumulator registers) with AVX-512's 32 registers; AVX2's 16
-    // registers hold a 2-row tile only (4 rows spill: 12×64×1792 took 179 µs vs 139 µs).
+    // registers hold a 2-row tile only (4 rows spill; measured slower, docs/performance.md).
     let max_rows = if crate::simd::level() >= 3 { 4 } else { 2 };
     // Column tiles outer, row tiles inner: B's k × 32 block is read from memory once and
     // reused from L1 by every row tile.
@@ -243,7 +187,7 @@ const TAIL_MIN: usize = 8;
 const TAIL_MAX_K: usize = 64;
 
 /// Columns `j0..n` (fewer than 32) as one vector tile: B's tail copied into a zero-padded
-/// `k × 32` block, the tile computed exactly as in [`wide_rows`] (each element
+/// `k × 32` block, the tile computed exactly as in [`wide_tile`] (each element
 /// `init + Σ_p a[i,p]·b[p,j]` in order p = 0, 1, …, so the same bits as [`narrow`]), and
 /// only the real columns written back. The scalar tail was ≈ a quarter of `wide`'s time in
 /// a width-64 OVI run (perf: the 1430-row batch leaves 22 tail columns per product).
@@ -322,9 +266,7 @@ fn padded_tail_rows<const MR: usize>(
 ///
 /// The inner loop reads A and B through raw pointers: with slice indexing LLVM kept a
 /// bounds check and a stride multiply per operand and broadcast A's entries through a
-/// register. Measured with a throwaway harness (AVX-512, data in cache, best of 7):
-/// 11×64·64×1800 208 → 73 µs, 64×11·11×1800 198 → 79 µs, 64×3·3×1800 73 → 34 µs — the
-/// same IEEE operations in the same order.
+/// register (2.1–2.9× slower, same IEEE operations in the same order; docs/performance.md).
 ///
 /// # Safety
 /// The views above must lie inside `a.data` and `b` (`matmul` asserts it for the whole
@@ -374,10 +316,9 @@ const NARROW_ROWS: usize = 4;
 /// The columns `cols` of `C (+)= A·B` (fewer than 32: a batch of one observation, or the
 /// tail of a long batch). Each element is still `init + Σ_p a[i,p]·b[p,j]` summed in
 /// order p = 0, 1, …, exactly as in the tiles, so results do not depend on the batch size
-/// or on where a column falls (tested). Measured with `cargo run --release -p ovi-nn
-/// --example prof` (Xeon 2.0 GHz, AVX-512): one forward pass of a [4→64→64→2] network on
-/// one observation (an expert query or a greedy learner step) 16.9 µs with one chain per
-/// element → 7.7–8.0 µs.
+/// or on where a column falls (tested). One forward pass on one observation (an expert
+/// query or a greedy learner step) is about twice as fast as with one dependency chain per
+/// element (docs/performance.md).
 #[inline(always)]
 #[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
 fn narrow(
@@ -399,7 +340,7 @@ fn narrow(
                 acc[r] = init.start(i + r, c[(i + r) * ldc + jj]);
             }
             if a.cs == 1 {
-                // Row-major A (a layer's weights): eight contiguous rows, bounds checked
+                // Row-major A (a layer's weights): NARROW_ROWS contiguous rows, bounds checked
                 // once, so the loop is loads, multiplies and adds only.
                 let rows: [&[f32]; NARROW_ROWS] =
                     std::array::from_fn(|r| &a.data[(i + r) * a.rs..(i + r) * a.rs + k]);
@@ -523,13 +464,10 @@ fn dots(m: usize, kk: usize, n: usize, a: &[f32], lda: usize, b: &[f32], ldb: us
 
 /// [`dots`] with AVX-512 intrinsics and blocks of up to 4 × 4 dot products (16 of the 32
 /// registers): the same 16-lane accumulation, lane sum, tail and store as [`dots`], so the
-/// same bits. Why not plain loops: LLVM's vectorization of the block loops was erratic —
-/// measured GFLOP/s for K = 1792 blocks of 1×1 … 4×4 ranged from 0.4 to 22 depending on the
-/// block shape (2×2 and 1×2 at 2–3) — while the intrinsics fix the code. The 4 × 4 blocks
-/// also read each long row half as often as 2 × 2 blocks did, which is what counts in
-/// a real run, where the rows come from L3: a width-64 Pendulum step's dW3
-/// (11×1800·1800×64) 282 → 88–122 µs and dW1 (64×1800·1800×3) 140 → 35 µs in a throwaway
-/// harness; `dots` fell from 12.8% to 7.7% of a width-64 Pendulum OVI run (perf).
+/// same bits. Why not plain loops: LLVM's vectorization of the block loops was erratic
+/// (0.4 to 22 GFLOP/s depending on the block shape), while the intrinsics fix the code. The
+/// 4 × 4 blocks also read each long row half as often as 2 × 2 blocks, which is what counts
+/// in a real run, where the rows come from L3 (measurements in docs/performance.md).
 ///
 /// # Safety
 /// AVX-512F must be available; rows `i * lda .. i * lda + kk` of `a` for i < m and
@@ -732,8 +670,8 @@ mod tests {
         type Case = (usize, usize, usize, (usize, usize), (usize, usize));
         let cases: &[Case] = &[
             (3, 5, 37, (1, 3), (37, 1)),     // wide, A transposed view, column tail
-            (9, 4, 50, (4, 1), (50, 1)),     // wide, row tiles 4+4+1
-            (20, 64, 1, (64, 1), (1, 1)),    // narrow only (one observation), rows 8+8+4
+            (9, 4, 50, (4, 1), (50, 1)),     // wide, row tiles 4+4+1 (AVX-512)
+            (20, 64, 1, (64, 1), (1, 1)),    // narrow only (one observation), rows 5 × 4
             (17, 5, 70, (1, 17), (70, 1)),   // wide tiles + narrow tail of 6 columns
             (6, 9, 45, (9, 1), (45, 1)),     // wide tile + padded tail of 13 columns
             (5, 64, 8, (64, 1), (8, 1)),     // padded tail only, k at the stack limit

@@ -5,7 +5,7 @@
 //! - [`Expert`]: a policy MLP (obs → logits for PPO, obs → Q-values for DQN), an optional
 //!   value MLP, the env id / discretization it was made for, and string metadata.
 //!   [`Expert::load`] / [`Expert::save`] read and write the `ovi-expert-v1` safetensors
-//!   format (networks `policy` and `value`, see `/work/expert-format.md` and
+//!   format (networks `policy` and `value`, see
 //!   `assets/experts/README.md`); [`Expert::from_sb3`] converts an [`ovi_sb3::Sb3Model`]
 //!   (both SB3 layouts; a shared SB3 1.x trunk becomes a separate copy in each net);
 //!   [`Expert::shipped`] returns the experts compiled in from `assets/experts/`.

@@ -1,6 +1,7 @@
 //! Times C[m×n] = A[m×k]·B[k×n] (f32, one thread) for the shapes of one
 //! training step of a [4→w→w→2] MLP at batch 1430, with each candidate crate
 //! and a plain hand-written loop. Run: `cargo run --release` in this folder.
+//! The results that chose ovi-nn's products are in docs/performance.md.
 use std::hint::black_box;
 use std::time::Instant;
 

@@ -70,3 +70,20 @@ pub fn make_with(id: &str, discretize: Option<usize>) -> Result<Box<dyn Env>, En
 pub fn list() -> Vec<&'static str> {
     REGISTRY.iter().map(|s| s.id).collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn aliases_resolve_to_registered_ids_and_unknown_ids_list_the_choices() {
+        assert_eq!(resolve("LunarLander-v2"), Ok("LunarLander-v3"));
+        assert_eq!(resolve("CartPole-v1"), Ok("CartPole-v1"));
+        assert!(make("LunarLander-v2").is_ok());
+        for (alias, target) in ALIASES {
+            assert!(REGISTRY.iter().any(|s| s.id == *target), "{alias} → {target}");
+        }
+        let e = make("CartPole-v0").err().unwrap().to_string();
+        assert!(e.contains("\"CartPole-v0\"") && e.contains("CartPole-v1, Acrobot-v1"), "{e}");
+    }
+}

@@ -253,6 +253,8 @@ impl Expert {
         value: Option<Mlp>,
         metadata: BTreeMap<String, String>,
     ) -> Result<Expert> {
+        // Aliases (`LunarLander-v2`) are stored as the registered id.
+        let env_id = ovi_envs::resolve(env_id)?;
         check_env_fit(env_id, discretize, policy.input_dim(), policy.output_dim())?;
         if let Some(v) = &value {
             if v.input_dim() != policy.input_dim() || v.output_dim() != 1 {
@@ -392,8 +394,10 @@ impl Expert {
         Expert::new(kind, env_id, discretize, policy, value, md)
     }
 
-    /// The expert shipped in `assets/experts/` for `env_id` (compiled into the binary).
+    /// The expert shipped in `assets/experts/` for `env_id` (an id or an alias of the env
+    /// registry; compiled into the binary).
     pub fn shipped(env_id: &str) -> Result<Expert> {
+        let env_id = ovi_envs::resolve(env_id).unwrap_or(env_id);
         for (file, id, bytes) in SHIPPED {
             if *id == env_id {
                 return Self::from_bytes(bytes, &Path::new("assets/experts").join(file));

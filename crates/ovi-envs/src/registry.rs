@@ -84,6 +84,9 @@ mod tests {
             assert!(REGISTRY.iter().any(|s| s.id == *target), "{alias} → {target}");
         }
         let e = make("CartPole-v0").err().unwrap().to_string();
-        assert!(e.contains("\"CartPole-v0\"") && e.contains("CartPole-v1, Acrobot-v1"), "{e}");
+        assert!(
+            e.contains("\"CartPole-v0\"") && e.contains("CartPole-v1, Acrobot-v1"),
+            "{e}"
+        );
     }
 }

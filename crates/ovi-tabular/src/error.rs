@@ -30,6 +30,8 @@ pub enum TabularError {
     Parameter { name: String, message: String },
     #[error("{0}")]
     TooLarge(String),
+    #[error("algorithm {algorithm} needs a \"q_class\" in the MDP file")]
+    NeedsClass { algorithm: &'static str },
     #[error("JSON: {0}")]
     Json(String),
 }

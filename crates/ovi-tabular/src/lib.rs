@@ -31,6 +31,9 @@ pub mod oracle;
 pub mod rng;
 pub mod softmax;
 
+pub use algos::algorithm::{
+    Algorithm, Outcome as AlgorithmOutcome, Params as AlgorithmParams, UnknownAlgorithm,
+};
 pub use class::{FiniteClass, LinearClass, Member, ThetaSet, TieBreak, ValueClass};
 pub use discounted::DiscountedMdp;
 pub use error::{Result, TabularError};

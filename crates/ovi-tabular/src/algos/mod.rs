@@ -1,6 +1,8 @@
 //! The paper's tabular algorithms, each with a config struct whose helper constructor gives
-//! the theorem's parameter settings, and the baselines BC and DAgger.
+//! the theorem's parameter settings, and the baselines BC and DAgger; [`algorithm`] chooses
+//! one of them by name and runs it with its default parameters.
 
+pub mod algorithm;
 pub mod arbitrary_nu;
 pub mod bc;
 pub mod dagger;

@@ -2,13 +2,27 @@
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use ovi_il::{Algo, EnvContext, IlConfig, RunSpec};
-use ovi_lab::il_expert::{default_expert, load_expert, ExpertAdapter};
-use ovi_lab::il_spec::{preset, SweepSpec};
-use ovi_lab::il_sweep::{default_jobs, parse_shard, run_sweep, slurm_script, Record, SweepOptions};
+use ovi_il::{Algo, IlConfig, RunSpec};
+use ovi_lab::expert::load_expert;
+use ovi_lab::paper::presets::{keep_envs_with_experts, preset, PRESETS};
+use ovi_lab::reference::Reference;
+use ovi_lab::sweep::{
+    default_jobs, parse_shard, read_config, run_single, run_sweep, slurm_script, SingleRun, SweepOptions,
+    SweepSpec,
+};
 use std::collections::BTreeMap;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
+
+/// Where the paper's reference files are looked for by default (relative to the working
+/// directory): the authors' SB3 experts in `experts/` (used for an env without a shipped
+/// expert) and `paper-normalized-returns.csv` (the table `ovi reproduce` compares against).
+/// Nothing is required to be there.
+pub const DEFAULT_REFERENCE_DIR: &str = "../shared/reference";
+
+fn reference() -> Reference {
+    Reference::new(DEFAULT_REFERENCE_DIR)
+}
 
 #[derive(Args)]
 pub struct RunArgs {
@@ -81,20 +95,6 @@ fn experts_by_env(args: &[String]) -> Result<BTreeMap<String, ovi_expert::Expert
     Ok(m)
 }
 
-fn config_from(path: Option<&Path>) -> Result<IlConfig> {
-    let Some(p) = path else {
-        return Ok(IlConfig::default());
-    };
-    let text = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
-    toml_config(&text).with_context(|| format!("{}", p.display()))
-}
-
-fn toml_config(text: &str) -> Result<IlConfig> {
-    // Reuse the sweep spec's validation by embedding the tables in a one-run spec.
-    let spec = format!("name = \"run\"\nenvs = [\"CartPole-v1\"]\nalgos = [\"ovi\"]\nwidths = [1]\nn_traj = [1]\nseeds = [0]\n{text}");
-    Ok(SweepSpec::from_toml(&spec, "config")?.config())
-}
-
 pub fn run(a: RunArgs) -> Result<()> {
     let algo = Algo::parse(&a.algo)
         .with_context(|| format!("--algo {:?}: choose ovi, spoil, bc or dagger", a.algo))?;
@@ -111,34 +111,29 @@ pub fn run(a: RunArgs) -> Result<()> {
     if a.n_traj == 0 {
         bail!("--n-traj: must be ≥ 1");
     }
-    let cfg = config_from(a.config.as_deref())?;
-    let expert = match &a.expert {
-        Some(f) => {
-            let (env, e) = load_expert(f)?;
-            if env != d.id {
-                bail!("--expert is for {env}, not {}", d.id);
-            }
-            e
-        }
-        None => default_expert(d.id)?,
+    let cfg = match &a.config {
+        Some(p) => read_config(p)?,
+        None => IlConfig::default(),
     };
-    let oracle = ExpertAdapter(expert);
-    let t = std::time::Instant::now();
-    let ctx = EnvContext::build(d.id, &oracle, Some(a.n_traj), &cfg.common)?;
-    let spec = RunSpec {
-        algo,
-        width: a.width,
-        n_traj: a.n_traj,
-        seed: a.seed,
+    let reference = reference();
+    let run = SingleRun {
+        env: d.id,
+        spec: RunSpec {
+            algo,
+            width: a.width,
+            n_traj: a.n_traj,
+            seed: a.seed,
+        },
+        expert: a.expert.as_deref(),
+        config: &cfg,
+        reference: Some(&reference),
     };
-    let setup_s = t.elapsed().as_secs_f64();
-    let t = std::time::Instant::now();
-    let o = ovi_il::run(&ctx, &oracle, &spec, &cfg)?;
-    let rec = Record::from_outcome(d.id, &spec, &ctx, o, t.elapsed().as_secs_f64());
+    let single = run_single(&run)?;
+    let (rec, setup_s) = (&single.record, single.setup_s);
     if a.json {
         // The sweep record plus `setup_s`: measuring the expert and collecting the offline
         // dataset, which a sweep does once per env and `wall_s` therefore excludes.
-        let mut v = serde_json::to_value(&rec)?;
+        let mut v = serde_json::to_value(rec)?;
         v["setup_s"] = serde_json::json!(setup_s);
         println!("{v}");
     } else {
@@ -172,6 +167,7 @@ pub fn sweep(a: SweepArgs) -> Result<()> {
         shard: a.shard.as_deref().map(parse_shard).transpose()?,
         progress: std::io::stderr().is_terminal(),
         experts: experts_by_env(&a.expert)?,
+        reference: Some(reference()),
     };
     let t = std::time::Instant::now();
     let s = run_sweep(&[spec], &a.out, &opts)?;
@@ -188,7 +184,7 @@ pub fn sweep(a: SweepArgs) -> Result<()> {
 }
 
 pub fn report(a: ReportArgs) -> Result<()> {
-    let (md, files) = ovi_lab::il_report::report(&a.dir, a.compare.as_deref())?;
+    let (md, files) = ovi_lab::report::report(&a.dir, a.compare.as_deref())?;
     print!("{md}");
     for f in files {
         eprintln!("  wrote {}", f.display());
@@ -198,7 +194,7 @@ pub fn report(a: ReportArgs) -> Result<()> {
 
 /// `ovi reproduce size-scaling|gym-grid`.
 pub fn is_gym_experiment(name: &str) -> bool {
-    ovi_lab::il_spec::PRESETS.contains(&name)
+    PRESETS.contains(&name)
 }
 
 pub fn reproduce(
@@ -211,23 +207,10 @@ pub fn reproduce(
 ) -> Result<()> {
     let mut specs = preset(name, seeds, full)?;
     let experts = experts_by_env(experts)?;
+    let reference = reference();
     // Quick runs skip envs without an available expert (with a note); --full insists.
-    for s in &mut specs {
-        let mut keep = Vec::new();
-        for e in &s.envs {
-            if experts.contains_key(e.as_str()) || default_expert(e).is_ok() {
-                keep.push(e.clone());
-            } else if full {
-                bail!("no expert for {e}: pass --expert FILE");
-            } else {
-                eprintln!("note: skipping {e}: no expert available (pass --expert FILE)");
-            }
-        }
-        s.envs = keep;
-    }
-    specs.retain(|s| !s.envs.is_empty());
-    if specs.is_empty() {
-        bail!("no environment has an expert; pass --expert FILE");
+    for note in keep_envs_with_experts(&mut specs, &experts, Some(&reference), full)? {
+        eprintln!("note: {note}");
     }
     let out = out.unwrap_or_else(|| PathBuf::from("results").join(name));
     let opts = SweepOptions {
@@ -235,6 +218,7 @@ pub fn reproduce(
         shard: None,
         progress: std::io::stderr().is_terminal(),
         experts,
+        reference: Some(reference.clone()),
     };
     let t = std::time::Instant::now();
     let s = run_sweep(&specs, &out, &opts)?;
@@ -244,8 +228,8 @@ pub fn reproduce(
         s.skipped,
         t.elapsed().as_secs_f64()
     );
-    let reference = Path::new("../shared/reference/paper-normalized-returns.csv");
-    let (md, files) = ovi_lab::il_report::report(&out, reference.exists().then_some(reference))?;
+    let compare = reference.normalized_returns();
+    let (md, files) = ovi_lab::report::report(&out, compare.as_deref())?;
     print!("{md}");
     for f in files {
         eprintln!("  wrote {}", f.display());

@@ -3,8 +3,9 @@
 
 use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand};
-use ovi_lab::synthetic::{self, Synthetic};
-use ovi_lab::tabular_cmd::{self, InstanceParams, RunFlags};
+use ovi_lab::paper::tabular::{self as synthetic, Synthetic};
+use ovi_lab::tabular::{self as tabular_cmd, InstanceParams, RunFlags};
+use ovi_tabular::Algorithm;
 use std::io::IsTerminal;
 use std::path::PathBuf;
 
@@ -78,9 +79,9 @@ enum TabularCommand {
     Run {
         #[arg(long)]
         mdp: PathBuf,
-        /// ovi, q-ovi, raovi, spoil, bc or dagger.
+        /// ovi, q-ovi, raovi, spoil, bc or dagger (any case).
         #[arg(long)]
-        algo: String,
+        algo: Algorithm,
         /// Iterations K per stage (dagger: rounds).
         #[arg(long)]
         k: Option<usize>,
@@ -137,7 +138,7 @@ enum TabularCommand {
 fn emit(value: &serde_json::Value, out: Option<&PathBuf>) -> Result<()> {
     match out {
         Some(p) => {
-            ovi_lab::io::write_atomic(p, serde_json::to_string(value)?.as_bytes())?;
+            ovi_lab::out::io::write_atomic(p, serde_json::to_string(value)?.as_bytes())?;
             eprintln!("wrote {}", p.display());
         }
         None => println!("{}", serde_json::to_string(value)?),
@@ -200,7 +201,7 @@ fn tabular(c: TabularCommand) -> Result<()> {
                 alpha,
                 seed,
             };
-            emit(&tabular_cmd::run(&mdp, &algo, &flags)?, out.as_ref())
+            emit(&tabular_cmd::run(&mdp, algo, &flags)?, out.as_ref())
         }
         TabularCommand::Evaluate { mdp, policy } => emit(&tabular_cmd::evaluate(&mdp, &policy)?, None),
         TabularCommand::Instance {

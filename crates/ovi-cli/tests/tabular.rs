@@ -195,7 +195,13 @@ fn bad_input_is_an_error_not_a_panic() {
         .args(["--algo", "nope"])
         .output()
         .unwrap();
-    assert_eq!(o.status.code(), Some(1));
+    // A flag value clap refuses (usage error: exit code 2), naming the choices.
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("choose one of ovi, q-ovi, raovi, spoil, bc, dagger"),
+        "{err}"
+    );
     let o = ovi()
         .args(["tabular", "run", "--mdp", "/nonexistent.json", "--algo", "bc"])
         .output()

@@ -1,6 +1,8 @@
 //! Experts for the imitation-learning runs: [`ovi_expert::Expert`] (ovi expert files, SB3
-//! zips converted on load, shipped experts) as an [`ovi_il::ExpertOracle`].
+//! zips converted on load, shipped experts) as an [`ovi_il::ExpertOracle`], which is how
+//! ovi-il sees an expert without depending on ovi-expert.
 
+use crate::reference::Reference;
 use crate::LabError;
 use ovi_expert::Expert;
 use ovi_il::ExpertOracle;
@@ -73,30 +75,17 @@ pub fn load_expert(arg: &str) -> Result<(String, Expert), LabError> {
     Ok((id, expert))
 }
 
-/// The default expert for `env_id`: the shipped one, else the paper's SB3 expert in
-/// `../shared/reference/experts/` (CartPole, Acrobot) when present.
-pub fn default_expert(env_id: &str) -> Result<Expert, LabError> {
+/// The default expert for `env_id`: the shipped one, else the paper's SB3 expert in the
+/// `reference` directory (CartPole, Acrobot) when it is there.
+pub fn default_expert(env_id: &str, reference: Option<&Reference>) -> Result<Expert, LabError> {
     match Expert::shipped(env_id) {
         Ok(e) => Ok(e),
-        Err(shipped_err) => {
-            let file = match env_id {
-                "CartPole-v1" => "ppo_CartPole_v1.zip",
-                "Acrobot-v1" => "ppo_Acrobot_v1.zip",
-                _ => {
-                    return Err(LabError::Invalid(format!(
-                        "no expert for {env_id}: {shipped_err}; pass --expert FILE"
-                    )))
-                }
-            };
-            let p = Path::new("../shared/reference/experts").join(file);
-            if p.exists() {
-                Ok(load_expert(&p.display().to_string())?.1)
-            } else {
-                Err(LabError::Invalid(format!(
-                    "no expert for {env_id}: {shipped_err}; pass --expert FILE"
-                )))
-            }
-        }
+        Err(shipped_err) => match reference.and_then(|r| r.sb3_expert(env_id)) {
+            Some(p) => Ok(load_expert(&p.display().to_string())?.1),
+            None => Err(LabError::Invalid(format!(
+                "no expert for {env_id}: {shipped_err}; pass --expert FILE"
+            ))),
+        },
     }
 }
 

@@ -1,28 +1,29 @@
 //! # ovi-lab — experiments, result files, statistics and plots
 //!
-//! Key pieces:
-//! - [`synthetic`]: the paper's tabular experiments (`lower-bound` = fig:exp1,
-//!   `dagger-vs-ovi` = fig:section4_experiments) and `offline-scaling` (beyond the paper).
-//! - [`tabular_cmd`]: `ovi tabular run|evaluate|instance` on user MDP files.
-//! - [`il_spec`], [`il_sweep`], [`il_report`], [`il_claims`]: imitation-learning sweeps (TOML
-//!   specs, the resumable parallel runner), their reports and figures, and the paper's
-//!   qualitative claims checked on a report.
-//! - [`stats`]: [`stats::Summary`] (`summary.json` / `summary.csv`), means and standard errors.
-//! - [`plot`]: PNG and SVG line plots with an embedded font.
-//! - [`io`]: atomic writes (temporary file, then rename).
+//! Modules by job:
+//! - [`sweep`]: imitation-learning sweeps — TOML specs embedding one [`ovi_il::IlConfig`],
+//!   the plan, the resumable parallel runner (whose [`sweep::run_one`] also serves `ovi run`),
+//!   the run record and `runs.jsonl`, shards and Slurm.
+//! - [`report`]: a sweep directory's cells (mean ± SEM), markdown, figures and the paper's
+//!   qualitative claims checked on the cells.
+//! - [`paper`]: the paper's experiments — the three tabular reproductions and the presets of
+//!   its Gymnasium figures.
+//! - [`expert`]: experts (files, SB3 zips, shipped) as the learners' oracle;
+//!   [`reference`]: the layout of the paper's reference files, in a directory the caller names.
+//! - [`tabular`]: `ovi tabular run|evaluate|instance` on the user's MDP files.
+//! - [`out`]: atomic writes, the summary schema and statistics, PNG/SVG plots.
 //!
-//! This is the only library crate that touches the file system.
+//! Library code takes every path as an argument. Results, records and plots are written
+//! here (and by the CLI); weight files go through `ovi_nn::io`.
 
-pub mod il_claims;
-pub mod il_expert;
-pub mod il_report;
-pub mod il_spec;
-pub mod il_sweep;
-pub mod io;
-pub mod plot;
-pub mod stats;
-pub mod synthetic;
-pub mod tabular_cmd;
+pub mod compat;
+pub mod expert;
+pub mod out;
+pub mod paper;
+pub mod reference;
+pub mod report;
+pub mod sweep;
+pub mod tabular;
 
 use thiserror::Error;
 
@@ -42,6 +43,8 @@ pub enum LabError {
     },
     #[error("plot {path}: {message}")]
     Plot { path: String, message: String },
+    #[error(transparent)]
+    Il(#[from] ovi_il::IlError),
     #[error("{0}")]
     Invalid(String),
 }

@@ -9,7 +9,7 @@ use plotters::style::FontStyle;
 use std::path::Path;
 use std::sync::Once;
 
-static FONT: &[u8] = include_bytes!("../../../assets/fonts/DejaVuSans.ttf");
+static FONT: &[u8] = include_bytes!("../../../../assets/fonts/DejaVuSans.ttf");
 static REGISTER: Once = Once::new();
 
 fn register_font() {
@@ -94,7 +94,7 @@ pub fn save(fig: &Figure, stem: &Path) -> Result<(), LabError> {
         SVGBackend::with_string(&mut text, (960, 640)).into_drawing_area(),
     )
     .map_err(err(&svg))?;
-    crate::io::write_atomic(&svg, text.as_bytes())
+    crate::out::io::write_atomic(&svg, text.as_bytes())
 }
 
 fn draw<DB: DrawingBackend>(fig: &Figure, root: DrawingArea<DB, plotters::coord::Shift>) -> Result<(), String>

@@ -9,12 +9,12 @@
 //!   visible; BC and SPOIL gaps versus `τ_E` for growing `X`, OVI's X-independent gap, and the
 //!   theorem's bound `2ε(1 − 8ε/X)^{τ_E}`.
 //!
-//! Where the paper is silent the settings are the authors' (PAPER-MAP §7), listed field by
-//! field below. Every repetition draws from its own stream `(seed, experiment, x, rep)`, so
+//! Where the paper is silent the settings are those of the authors' code
+//! (github.com/lviano/ovi, cited at L560), listed field by field below. Every repetition draws from its own stream `(seed, experiment, x, rep)`, so
 //! results are identical whatever the thread count.
 
-use crate::plot::{Figure, LineStyle, Series};
-use crate::stats::{mean_sem, Row, Summary};
+use crate::out::plot::{Figure, LineStyle, Series};
+use crate::out::stats::{mean_sem, Row, Summary};
 use crate::LabError;
 use indicatif::{ProgressBar, ProgressStyle};
 use ovi_tabular::algos::bc::behavior_cloning;
@@ -60,7 +60,8 @@ impl Synthetic {
     }
 }
 
-/// fig:exp1's settings (PAPER-MAP §7, "experiment 1" of the authors' code).
+/// fig:exp1's settings (subsec:lower_bounds_exp, L2418–L2420; K and η from "experiment 1"
+/// of the authors' code, which the paper does not state).
 #[derive(Clone, Debug)]
 pub struct LowerBoundSettings {
     /// τ_E ∈ {1, 6, 11, …, 96}.
@@ -462,14 +463,14 @@ pub fn write_outputs(summary: &Summary, out: &Path) -> Result<Vec<std::path::Pat
     let mut written = Vec::new();
     let json = serde_json::to_string_pretty(summary).expect("plain data serializes");
     let p = out.join("summary.json");
-    crate::io::write_atomic(&p, json.as_bytes())?;
+    crate::out::io::write_atomic(&p, json.as_bytes())?;
     written.push(p);
     let p = out.join("summary.csv");
-    crate::io::write_atomic(&p, summary.to_csv().as_bytes())?;
+    crate::out::io::write_atomic(&p, summary.to_csv().as_bytes())?;
     written.push(p);
     for (stem, fig) in figures(summary) {
         let s = out.join(stem);
-        crate::plot::save(&fig, &s)?;
+        crate::out::plot::save(&fig, &s)?;
         written.push(s.with_extension("png"));
         written.push(s.with_extension("svg"));
     }

@@ -1,5 +1,7 @@
-//! The paper's qualitative claims about fig:size_scaling / fig:gym (PAPER-MAP §5, claim 29,
-//! as the issue states them), checked on aggregated cells. `ovi report` writes them to
+//! The paper's qualitative claims about fig:size_scaling / fig:gym (L749 and sec:more-gym
+//! L2461: all methods eventually match the expert at width 64; OVI is best at small widths
+//! in CartPole and Acrobot; the interactive methods are best in LunarLander and Pendulum),
+//! checked on aggregated cells. `ovi report` writes them to
 //! `claims.csv` and appends them to `report.md`, so a sweep's verdict is one command.
 //!
 //! Each check is made per budget N present in the cells:
@@ -15,7 +17,7 @@
 //! of the normalized scale, and "≥" is read as "not significantly below" (2 SE), so that a
 //! tie within noise counts as holding. Each row also prints the numbers it was decided on.
 
-use crate::il_report::CellRow;
+use crate::report::cells::CellRow;
 use std::collections::BTreeMap;
 
 /// "Near the expert": mean normalized return at least this.

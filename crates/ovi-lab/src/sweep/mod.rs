@@ -1,0 +1,18 @@
+//! Imitation-learning sweeps: a TOML [`spec`] names a grid and one config; [`plan`] lists its
+//! runs (and what is left after a resume); [`runner`] runs them — the same [`runner::run_one`]
+//! serves `ovi run`; [`record`] is the run record and `runs.jsonl`; [`slurm`] is the
+//! cluster side (shards, array script).
+
+pub mod plan;
+pub mod record;
+pub mod runner;
+pub mod slurm;
+pub mod spec;
+
+pub use plan::PlannedRun;
+pub use record::{load_records, read_records, Key, Record};
+pub use runner::{
+    default_jobs, run_one, run_single, run_sweep, SingleRecord, SingleRun, SweepOptions, SweepSummary,
+};
+pub use slurm::{parse_shard, slurm_script};
+pub use spec::{read_config, SweepSpec};

@@ -1,0 +1,246 @@
+//! The run record — one JSON line of `runs.jsonl`, the same for `ovi run` and sweeps — and
+//! the file it lives in: appended one flushed line at a time, read back dropping a torn last
+//! line (a killed sweep), and collected from every `runs.jsonl` below a directory (shards).
+
+use crate::LabError;
+use ovi_il::{EnvContext, RunOutcome, RunSpec};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+/// One finished run: the JSON line of `runs.jsonl`. Everything but `wall_s` is a pure
+/// function of (spec, seed, expert), so records are byte-identical across `--jobs`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Record {
+    pub env: String,
+    pub algo: String,
+    pub width: usize,
+    pub n_traj: usize,
+    pub seed: u64,
+    #[serde(rename = "return")]
+    pub ret: f64,
+    pub normalized: f64,
+    /// R_E used for `normalized` (the expert's measured deterministic return).
+    pub expert_return: f64,
+    /// τ_E = ⌊N × mean expert episode length⌋.
+    pub tau_e: usize,
+    /// Expert labels obtained by interaction.
+    pub expert_queries: usize,
+    /// Offline expert samples used.
+    pub offline_samples: usize,
+    /// Learner env steps during data collection (evaluation excluded).
+    pub env_steps: usize,
+    pub dataset_size: usize,
+    pub eval_returns: Vec<f64>,
+    pub wall_s: f64,
+}
+
+/// A run's place in the grid: (env, algo, width, N, seed). Resume skips finished keys.
+pub type Key = (String, String, usize, usize, u64);
+
+impl Record {
+    /// The record of one finished run of `spec` on `env` (wall time of the run itself,
+    /// not of building the env's context, which sweeps share between runs).
+    pub fn from_outcome(env: &str, spec: &RunSpec, ctx: &EnvContext, o: RunOutcome, wall_s: f64) -> Record {
+        Record {
+            env: env.to_string(),
+            algo: spec.algo.name().to_string(),
+            width: spec.width,
+            n_traj: spec.n_traj,
+            seed: spec.seed,
+            ret: o.ret,
+            normalized: o.normalized,
+            expert_return: ctx.expert_return,
+            tau_e: ctx.tau_e(spec.n_traj),
+            expert_queries: o.expert_queries,
+            offline_samples: o.offline_samples,
+            env_steps: o.env_steps,
+            dataset_size: o.dataset_size,
+            eval_returns: o.eval_returns,
+            wall_s,
+        }
+    }
+
+    pub fn key(&self) -> Key {
+        (
+            self.env.clone(),
+            self.algo.clone(),
+            self.width,
+            self.n_traj,
+            self.seed,
+        )
+    }
+}
+
+fn io_error(path: &Path) -> impl Fn(std::io::Error) -> LabError + '_ {
+    move |e| LabError::Io {
+        path: path.display().to_string(),
+        source: e,
+    }
+}
+
+/// Reads `runs.jsonl`, dropping (and truncating away) a torn last line: one without its
+/// newline or that does not parse. A bad line elsewhere is an error naming its number.
+pub fn read_records(path: &Path) -> Result<Vec<Record>, LabError> {
+    let io = io_error(path);
+    let text = match std::fs::read(path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(e) => return Err(io(e)),
+    };
+    let mut records = Vec::new();
+    let mut pos = 0usize;
+    let mut lineno = 0usize;
+    while pos < text.len() {
+        lineno += 1;
+        let end = text[pos..].iter().position(|&b| b == b'\n').map(|i| pos + i);
+        let line = &text[pos..end.unwrap_or(text.len())];
+        let parsed = std::str::from_utf8(line)
+            .ok()
+            .and_then(|l| serde_json::from_str::<Record>(l).ok());
+        let last = end.is_none_or(|e| e + 1 == text.len());
+        match (parsed, end) {
+            (Some(r), Some(e)) => {
+                records.push(r);
+                pos = e + 1;
+            }
+            _ if last => {
+                // Torn last line (killed mid-write): drop it so that run is redone.
+                let f = std::fs::OpenOptions::new().write(true).open(path).map_err(&io)?;
+                f.set_len(pos as u64).map_err(&io)?;
+                eprintln!("{}: dropped a torn last line (line {lineno})", path.display());
+                break;
+            }
+            _ => {
+                return Err(LabError::Invalid(format!(
+                    "{}: line {lineno} is not a run record",
+                    path.display()
+                )));
+            }
+        }
+    }
+    Ok(records)
+}
+
+fn find_runs(dir: &Path, out: &mut Vec<PathBuf>) -> Result<(), LabError> {
+    let rd = std::fs::read_dir(dir).map_err(io_error(dir))?;
+    let mut entries: Vec<PathBuf> = rd.filter_map(|e| e.ok().map(|e| e.path())).collect();
+    entries.sort();
+    for p in entries {
+        if p.is_dir() {
+            find_runs(&p, out)?;
+        } else if p.file_name().is_some_and(|n| n == "runs.jsonl") {
+            out.push(p);
+        }
+    }
+    Ok(())
+}
+
+/// Every record below `dir`, one per key (a duplicate from overlapping shards is ignored).
+pub fn load_records(dir: &Path) -> Result<Vec<Record>, LabError> {
+    let mut files = Vec::new();
+    find_runs(dir, &mut files)?;
+    let mut by_key: BTreeMap<Key, Record> = BTreeMap::new();
+    for f in files {
+        for r in read_records(&f)? {
+            by_key.entry(r.key()).or_insert(r);
+        }
+    }
+    Ok(by_key.into_values().collect())
+}
+
+/// `runs.jsonl` opened for appending, shared by the runs of a sweep.
+pub struct RecordWriter {
+    path: PathBuf,
+    file: Mutex<File>,
+}
+
+impl RecordWriter {
+    pub fn append(path: &Path) -> Result<RecordWriter, LabError> {
+        let file = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(path)
+            .map_err(io_error(path))?;
+        Ok(RecordWriter {
+            path: path.to_path_buf(),
+            file: Mutex::new(file),
+        })
+    }
+
+    /// Writes `rec` as one line with one write call, then flushes: a kill leaves at most one
+    /// torn line, which [`read_records`] drops.
+    pub fn write(&self, rec: &Record) -> Result<(), LabError> {
+        let mut line = serde_json::to_string(rec).map_err(|e| LabError::Invalid(e.to_string()))?;
+        line.push('\n');
+        let mut f = self.file.lock().unwrap_or_else(|e| e.into_inner());
+        f.write_all(line.as_bytes())
+            .and_then(|_| f.flush())
+            .map_err(io_error(&self.path))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rec(seed: u64) -> Record {
+        Record {
+            env: "CartPole-v1".into(),
+            algo: "bc".into(),
+            width: 4,
+            n_traj: 1,
+            seed,
+            ret: 10.0,
+            normalized: 0.1,
+            expert_return: 500.0,
+            tau_e: 500,
+            expert_queries: 0,
+            offline_samples: 20,
+            env_steps: 0,
+            dataset_size: 20,
+            eval_returns: vec![10.0],
+            wall_s: 0.5,
+        }
+    }
+
+    #[test]
+    fn torn_last_line_is_dropped_and_truncated() {
+        let t = tempfile::tempdir().unwrap();
+        let p = t.path().join("runs.jsonl");
+        let good: String = [rec(0), rec(1)]
+            .iter()
+            .map(|r| serde_json::to_string(r).unwrap() + "\n")
+            .collect();
+        let torn = serde_json::to_string(&rec(2)).unwrap();
+        std::fs::write(&p, format!("{good}{}", &torn[..torn.len() / 2])).unwrap();
+        let rs = read_records(&p).unwrap();
+        assert_eq!(rs, vec![rec(0), rec(1)]);
+        assert_eq!(std::fs::read_to_string(&p).unwrap(), good);
+        // A clean file reads back unchanged.
+        assert_eq!(read_records(&p).unwrap().len(), 2);
+    }
+
+    #[test]
+    fn a_bad_middle_line_is_an_error_naming_it() {
+        let t = tempfile::tempdir().unwrap();
+        let p = t.path().join("runs.jsonl");
+        let line = serde_json::to_string(&rec(0)).unwrap();
+        std::fs::write(&p, format!("{line}\ngarbage\n{line}\n")).unwrap();
+        let e = read_records(&p).unwrap_err().to_string();
+        assert!(e.contains("line 2"), "{e}");
+    }
+
+    #[test]
+    fn written_records_read_back() {
+        let t = tempfile::tempdir().unwrap();
+        let p = t.path().join("runs.jsonl");
+        let w = RecordWriter::append(&p).unwrap();
+        w.write(&rec(0)).unwrap();
+        w.write(&rec(1)).unwrap();
+        assert_eq!(load_records(t.path()).unwrap(), vec![rec(0), rec(1)]);
+    }
+}

@@ -4,6 +4,7 @@
 //! plotters' `ab_glyph` backend, so PNGs have readable labels on a machine with no fonts.
 
 use crate::LabError;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 use std::path::Path;
@@ -97,39 +98,118 @@ pub fn save(fig: &Figure, stem: &Path) -> Result<(), LabError> {
     crate::out::io::write_atomic(&svg, text.as_bytes())
 }
 
-fn draw<DB: DrawingBackend>(fig: &Figure, root: DrawingArea<DB, plotters::coord::Shift>) -> Result<(), String>
-where
-    DB::ErrorType: 'static,
-{
-    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
-    root.fill(&WHITE).map_err(e)?;
-    // A log axis over powers of two only (network widths) is drawn in log2, so the ticks
-    // land on the data (2, 4, 8, …) instead of log10's 3, 6, 16, 63.
-    let log2_x = fig.log_x
-        && fig
-            .series
-            .iter()
-            .flat_map(|s| s.points.iter())
-            .all(|&(x, _, _)| x >= 1.0 && x.fract() == 0.0 && (x as u64).is_power_of_two());
-    let base: f64 = if log2_x { 2.0 } else { 10.0 };
-    let tx = |x: f64| {
-        if fig.log_x {
-            x.max(1e-12).log(base)
+/// The x transform: identity, or log in base 2 (a log axis over powers of two only, such
+/// as network widths, so the ticks land on the data: 2, 4, 8, … instead of log10's 3, 6,
+/// 16, 63) or base 10.
+#[derive(Clone, Copy)]
+struct XScale {
+    log_x: bool,
+    log2: bool,
+    base: f64,
+}
+
+impl XScale {
+    fn of(fig: &Figure) -> XScale {
+        let log2 = fig.log_x
+            && fig
+                .series
+                .iter()
+                .flat_map(|s| s.points.iter())
+                .all(|&(x, _, _)| x >= 1.0 && x.fract() == 0.0 && (x as u64).is_power_of_two());
+        XScale {
+            log_x: fig.log_x,
+            log2,
+            base: if log2 { 2.0 } else { 10.0 },
+        }
+    }
+
+    fn tx(self, x: f64) -> f64 {
+        if self.log_x {
+            x.max(1e-12).log(self.base)
         } else {
             x
         }
-    };
+    }
+
+    fn label(self, v: &f64) -> String {
+        if self.log_x {
+            let x = self.base.powf(*v);
+            if x >= 1.0 {
+                format!("{}", x.round())
+            } else {
+                format!("{x:.2}")
+            }
+        } else {
+            format!("{v}")
+        }
+    }
+}
+
+/// (x0, x1, y0, y1) of the transformed points and their ± SEM bands (unit box if empty).
+fn bounds(fig: &Figure, sx: XScale) -> (f64, f64, f64, f64) {
     let pts = fig.series.iter().flat_map(|s| s.points.iter());
     let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
     for &(x, m, s) in pts {
-        x0 = x0.min(tx(x));
-        x1 = x1.max(tx(x));
+        x0 = x0.min(sx.tx(x));
+        x1 = x1.max(sx.tx(x));
         y0 = y0.min(m - s);
         y1 = y1.max(m + s);
     }
     if x0 > x1 {
         (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
     }
+    (x0, x1, y0, y1)
+}
+
+type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// One series: its ± SEM band, its line (solid, dashed or dotted) with a legend entry, and
+/// its points.
+fn draw_series<DB: DrawingBackend>(chart: &mut Chart<'_, DB>, s: &Series, sx: XScale) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    let c = PALETTE[s.color % PALETTE.len()];
+    let mut band: Vec<(f64, f64)> = s.points.iter().map(|&(x, m, se)| (sx.tx(x), m + se)).collect();
+    band.extend(s.points.iter().rev().map(|&(x, m, se)| (sx.tx(x), m - se)));
+    chart
+        .draw_series(std::iter::once(Polygon::new(band, c.mix(0.18))))
+        .map_err(e)?;
+    let line: Vec<(f64, f64)> = s.points.iter().map(|&(x, m, _)| (sx.tx(x), m)).collect();
+    let style = c.stroke_width(3);
+    if s.style != LineStyle::Solid {
+        let (dash, gap) = if s.style == LineStyle::Dashed {
+            (10, 6)
+        } else {
+            (3, 5)
+        };
+        chart
+            .draw_series(DashedLineSeries::new(line.clone(), dash, gap, style))
+            .map_err(e)?
+            .label(&s.name)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + dash, y)], style));
+    } else {
+        chart
+            .draw_series(LineSeries::new(line.clone(), style))
+            .map_err(e)?
+            .label(&s.name)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], style));
+    }
+    chart
+        .draw_series(line.iter().map(|&p| Circle::new(p, 3, c.filled())))
+        .map_err(e)?;
+    Ok(())
+}
+
+fn draw<DB: DrawingBackend>(fig: &Figure, root: DrawingArea<DB, plotters::coord::Shift>) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    root.fill(&WHITE).map_err(e)?;
+    let sx = XScale::of(fig);
+    let (x0, x1, y0, y1) = bounds(fig, sx);
     let pad = ((y1 - y0) * 0.08).max(1e-3);
     let (y0, y1) = (y0 - pad, y1 + pad);
     let xpad = ((x1 - x0) * 0.03).max(1e-3);
@@ -140,26 +220,14 @@ where
         .y_label_area_size(75)
         .build_cartesian_2d((x0 - xpad)..(x1 + xpad), y0..y1)
         .map_err(e)?;
-    let log_x = fig.log_x;
-    let fmt_x = move |v: &f64| {
-        if log_x {
-            let x = base.powf(*v);
-            if x >= 1.0 {
-                format!("{}", x.round())
-            } else {
-                format!("{x:.2}")
-            }
-        } else {
-            format!("{v}")
-        }
-    };
+    let fmt_x = move |v: &f64| sx.label(v);
     chart
         .configure_mesh()
         .x_desc(&fig.x_label)
         .y_desc(&fig.y_label)
         .x_label_formatter(&fmt_x)
         // log2 axes: one label per octave (whole exponents), not plotters' default 10.
-        .x_labels(if log2_x {
+        .x_labels(if sx.log2 {
             (x1 - x0).round() as usize + 1
         } else {
             10
@@ -170,35 +238,7 @@ where
         .draw()
         .map_err(e)?;
     for s in &fig.series {
-        let c = PALETTE[s.color % PALETTE.len()];
-        let mut band: Vec<(f64, f64)> = s.points.iter().map(|&(x, m, se)| (tx(x), m + se)).collect();
-        band.extend(s.points.iter().rev().map(|&(x, m, se)| (tx(x), m - se)));
-        chart
-            .draw_series(std::iter::once(Polygon::new(band, c.mix(0.18))))
-            .map_err(e)?;
-        let line: Vec<(f64, f64)> = s.points.iter().map(|&(x, m, _)| (tx(x), m)).collect();
-        let style = c.stroke_width(3);
-        if s.style != LineStyle::Solid {
-            let (dash, gap) = if s.style == LineStyle::Dashed {
-                (10, 6)
-            } else {
-                (3, 5)
-            };
-            chart
-                .draw_series(DashedLineSeries::new(line.clone(), dash, gap, style))
-                .map_err(e)?
-                .label(&s.name)
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + dash, y)], style));
-        } else {
-            chart
-                .draw_series(LineSeries::new(line.clone(), style))
-                .map_err(e)?
-                .label(&s.name)
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], style));
-        }
-        chart
-            .draw_series(line.iter().map(|&p| Circle::new(p, 3, c.filled())))
-            .map_err(e)?;
+        draw_series(&mut chart, s, sx)?;
     }
     chart
         .configure_series_labels()

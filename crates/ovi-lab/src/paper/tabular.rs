@@ -351,7 +351,56 @@ pub fn compute(which: Synthetic, seed: u64, reps: usize, progress: bool) -> Resu
     }
 }
 
-/// The figures for a summary: one per metric.
+/// The rows of `method` and `metric` as plot points.
+fn points(summary: &Summary, method: &str, metric: &str) -> Vec<(f64, f64, f64)> {
+    summary
+        .rows
+        .iter()
+        .filter(|r| r.method == method && r.metric == metric)
+        .map(|r| (r.x, r.mean, r.sem))
+        .collect()
+}
+
+/// A method's colour by its first word.
+fn colour(m: &str) -> usize {
+    let base = m.split(' ').next().unwrap_or(m);
+    ["OVI", "SPOIL", "DAgger", "BC", "bound"]
+        .iter()
+        .position(|b| *b == base)
+        .unwrap_or(5)
+}
+
+/// offline-scaling's curves: colour = X, line style = method (BC solid, SPOIL dashed, OVI
+/// dotted), the theorem's bound in grey dots.
+fn offline_scaling_series(summary: &Summary, methods: &[&str]) -> Vec<Series> {
+    let mut xs: Vec<&str> = Vec::new();
+    for x in methods.iter().filter_map(|m| m.split(' ').nth(1)) {
+        if !xs.contains(&x) {
+            xs.push(x);
+        }
+    }
+    methods
+        .iter()
+        .map(|m| {
+            let (method, x) = m.split_once(' ').unwrap_or((m, ""));
+            let xi = xs.iter().position(|v| *v == x).unwrap_or(0);
+            let (style, color) = match method {
+                "BC" => (LineStyle::Solid, [0, 1, 2][xi % 3]),
+                "SPOIL" => (LineStyle::Dashed, [0, 1, 2][xi % 3]),
+                "OVI" => (LineStyle::Dotted, [0, 1, 2][xi % 3]),
+                _ => (LineStyle::Dotted, 7),
+            };
+            Series {
+                name: m.to_string(),
+                points: points(summary, m, "gap"),
+                style,
+                color,
+            }
+        })
+        .collect()
+}
+
+/// The figures for a summary: one per experiment.
 pub fn figures(summary: &Summary) -> Vec<(String, Figure)> {
     let mut methods: Vec<&str> = Vec::new();
     for r in &summary.rows {
@@ -359,109 +408,54 @@ pub fn figures(summary: &Summary) -> Vec<(String, Figure)> {
             methods.push(&r.method);
         }
     }
-    let series_of = |method: &str, metric: &str| -> Vec<(f64, f64, f64)> {
-        summary
-            .rows
-            .iter()
-            .filter(|r| r.method == method && r.metric == metric)
-            .map(|r| (r.x, r.mean, r.sem))
-            .collect()
-    };
-    let colour = |m: &str| -> usize {
-        let base = m.split(' ').next().unwrap_or(m);
-        ["OVI", "SPOIL", "DAgger", "BC", "bound"]
-            .iter()
-            .position(|b| *b == base)
-            .unwrap_or(5)
-    };
-    match summary.experiment.as_str() {
-        "lower-bound" => vec![(
-            "lower-bound".into(),
-            Figure {
-                title: "thm:lower family: OVI vs SPOIL (fig:exp1)".into(),
-                x_label: "expert samples per stage τ_E".into(),
-                y_label: "suboptimality J^E − J^out".into(),
-                log_x: false,
-                series: methods
-                    .iter()
-                    .map(|m| Series {
-                        name: m.to_string(),
-                        points: series_of(m, "gap"),
-                        style: LineStyle::Solid,
+    let figure = match summary.experiment.as_str() {
+        "lower-bound" => Figure {
+            title: "thm:lower family: OVI vs SPOIL (fig:exp1)".into(),
+            x_label: "expert samples per stage τ_E".into(),
+            y_label: "suboptimality J^E − J^out".into(),
+            log_x: false,
+            series: methods
+                .iter()
+                .map(|m| Series {
+                    name: m.to_string(),
+                    points: points(summary, m, "gap"),
+                    style: LineStyle::Solid,
+                    color: colour(m),
+                })
+                .collect(),
+        },
+        "dagger-vs-ovi" => Figure {
+            title: "thm:lower_any_algo family: OVI vs DAgger".into(),
+            x_label: "expert queries".into(),
+            y_label: "return gap (solid), trajectory TV (dashed)".into(),
+            log_x: true,
+            series: methods
+                .iter()
+                .flat_map(|m| {
+                    [("gap", LineStyle::Solid), ("tv", LineStyle::Dashed)].map(|(metric, style)| Series {
+                        name: format!("{m} {}", if metric == "tv" { "TV" } else { "gap" }),
+                        points: points(summary, m, metric),
+                        style,
                         color: colour(m),
                     })
-                    .collect(),
-            },
-        )],
-        "dagger-vs-ovi" => vec![(
-            "dagger-vs-ovi".into(),
-            Figure {
-                title: "thm:lower_any_algo family: OVI vs DAgger".into(),
-                x_label: "expert queries".into(),
-                y_label: "return gap (solid), trajectory TV (dashed)".into(),
-                log_x: true,
-                series: methods
-                    .iter()
-                    .flat_map(|m| {
-                        [("gap", LineStyle::Solid), ("tv", LineStyle::Dashed)].map(|(metric, style)| Series {
-                            name: format!("{m} {}", if metric == "tv" { "TV" } else { "gap" }),
-                            points: series_of(m, metric),
-                            style,
-                            color: colour(m),
-                        })
-                    })
-                    .collect(),
-            },
-        )],
-        _ => vec![(
-            summary.experiment.clone(),
-            Figure {
-                title: "Offline lower bound Ω(X/ε): gap vs τ_E".into(),
-                x_label: "expert trajectories τ_E".into(),
-                y_label: "suboptimality J^E − J^out".into(),
-                log_x: true,
-                // Colour = X, line style = method: BC solid, SPOIL dashed, OVI dotted, and the
-                // theorem's bound in grey dots.
-                series: {
-                    let xs: Vec<&str> =
-                        methods
-                            .iter()
-                            .filter_map(|m| m.split(' ').nth(1))
-                            .fold(Vec::new(), |mut v, x| {
-                                if !v.contains(&x) {
-                                    v.push(x);
-                                }
-                                v
-                            });
-                    methods
-                        .iter()
-                        .map(|m| {
-                            let (method, x) = m.split_once(' ').unwrap_or((m, ""));
-                            let xi = xs.iter().position(|v| *v == x).unwrap_or(0);
-                            let (style, color) = match method {
-                                "BC" => (LineStyle::Solid, [0, 1, 2][xi % 3]),
-                                "SPOIL" => (LineStyle::Dashed, [0, 1, 2][xi % 3]),
-                                "OVI" => (LineStyle::Dotted, [0, 1, 2][xi % 3]),
-                                _ => (LineStyle::Dotted, 7),
-                            };
-                            Series {
-                                name: m.to_string(),
-                                points: series_of(m, "gap"),
-                                style,
-                                color,
-                            }
-                        })
-                        .collect()
-                },
-            },
-        )],
-    }
+                })
+                .collect(),
+        },
+        _ => Figure {
+            title: "Offline lower bound Ω(X/ε): gap vs τ_E".into(),
+            x_label: "expert trajectories τ_E".into(),
+            y_label: "suboptimality J^E − J^out".into(),
+            log_x: true,
+            series: offline_scaling_series(summary, &methods),
+        },
+    };
+    vec![(summary.experiment.clone(), figure)]
 }
 
 /// Writes `summary.json`, `summary.csv` and the figures (PNG + SVG) under `out`.
 pub fn write_outputs(summary: &Summary, out: &Path) -> Result<Vec<std::path::PathBuf>, LabError> {
     let mut written = Vec::new();
-    let json = serde_json::to_string_pretty(summary).expect("plain data serializes");
+    let json = serde_json::to_string_pretty(summary).map_err(|e| LabError::Invalid(e.to_string()))?;
     let p = out.join("summary.json");
     crate::out::io::write_atomic(&p, json.as_bytes())?;
     written.push(p);

@@ -41,8 +41,6 @@ fn env_is(env: &str, family: &str) -> bool {
     env.split('-').next() == Some(family)
 }
 
-type Cells<'a> = BTreeMap<(&'a str, usize, usize, &'a str), &'a CellRow>;
-
 /// `a ≥ b` within [`TOLERANCE_SE`]; returns (holds, "a m ± s vs b m ± s (z)").
 fn not_below(a: &CellRow, b: &CellRow) -> (bool, String) {
     let se = (a.normalized_sem.powi(2) + b.normalized_sem.powi(2)).sqrt();
@@ -67,23 +65,34 @@ fn not_below(a: &CellRow, b: &CellRow) -> (bool, String) {
     )
 }
 
-/// Every check the cells allow (a check whose cells are missing is skipped, not failed).
-pub fn check(rows: &[CellRow]) -> Vec<Check> {
-    let cells: Cells = rows
-        .iter()
-        .map(|r| {
-            (
-                (r.env.as_str(), r.n_trajectories, r.width, r.algorithm.as_str()),
-                r,
-            )
-        })
-        .collect();
-    let mut env_n: Vec<(&str, usize)> = rows.iter().map(|r| (r.env.as_str(), r.n_trajectories)).collect();
-    env_n.sort();
-    env_n.dedup();
-    let get = |env: &str, n: usize, w: usize, a: &str| cells.get(&(env, n, w, a)).copied();
-    let widths = |env: &str, n: usize| -> Vec<usize> {
-        let mut w: Vec<usize> = rows
+const ALL: [&str; 4] = ["OVI", "SPOIL", "BC", "DAgger"];
+
+/// The cells by (env, N, width, algorithm).
+struct Cells<'a> {
+    rows: &'a [CellRow],
+    by_key: BTreeMap<(&'a str, usize, usize, &'a str), &'a CellRow>,
+}
+
+impl<'a> Cells<'a> {
+    fn new(rows: &'a [CellRow]) -> Self {
+        let by_key = rows
+            .iter()
+            .map(|r| {
+                let key = (r.env.as_str(), r.n_trajectories, r.width, r.algorithm.as_str());
+                (key, r)
+            })
+            .collect();
+        Cells { rows, by_key }
+    }
+
+    fn get(&self, env: &str, n: usize, w: usize, a: &str) -> Option<&'a CellRow> {
+        self.by_key.get(&(env, n, w, a)).copied()
+    }
+
+    /// The widths present for (env, N), ascending.
+    fn widths(&self, env: &str, n: usize) -> Vec<usize> {
+        let mut w: Vec<usize> = self
+            .rows
             .iter()
             .filter(|r| r.env == env && r.n_trajectories == n)
             .map(|r| r.width)
@@ -91,77 +100,100 @@ pub fn check(rows: &[CellRow]) -> Vec<Check> {
         w.sort();
         w.dedup();
         w
-    };
-    const ALL: [&str; 4] = ["OVI", "SPOIL", "BC", "DAgger"];
+    }
+}
+
+/// A check over several "A ≥ B" comparisons: it holds when all do.
+fn comparisons(claim: &'static str, env: &str, n: usize, w: usize, parts: Vec<(bool, String)>) -> Check {
+    Check {
+        claim,
+        env: env.to_string(),
+        n_trajectories: n,
+        width: Some(w),
+        holds: parts.iter().all(|p| p.0),
+        detail: parts.into_iter().map(|p| p.1).collect::<Vec<_>>().join("; "),
+    }
+}
+
+/// `width64-near-expert`: every method near the expert at width 64 (made at the largest N).
+fn width64_near_expert(cells: &Cells, env: &str, n: usize) -> Option<Check> {
+    let at64: Vec<&CellRow> = ALL
+        .iter()
+        .map(|a| cells.get(env, n, 64, a))
+        .collect::<Option<_>>()?;
+    let holds = at64.iter().all(|c| c.normalized_mean >= NEAR_EXPERT);
+    let detail = at64
+        .iter()
+        .map(|c| format!("{} {:.3}±{:.3}", c.algorithm, c.normalized_mean, c.normalized_sem))
+        .collect::<Vec<_>>()
+        .join(", ");
+    Some(Check {
+        claim: "width64-near-expert",
+        env: env.to_string(),
+        n_trajectories: n,
+        width: Some(64),
+        holds,
+        detail: format!("all ≥ {NEAR_EXPERT}: {detail}"),
+    })
+}
+
+/// `ovi-best-small-widths`: at each width ≤ 4, OVI not below any baseline.
+fn ovi_best_small_widths(cells: &Cells, env: &str, n: usize) -> Vec<Check> {
+    let mut out = Vec::new();
+    for w in cells.widths(env, n).into_iter().filter(|&w| w <= 4) {
+        let Some(ovi) = cells.get(env, n, w, "OVI") else {
+            continue;
+        };
+        let parts: Vec<(bool, String)> = ALL[1..]
+            .iter()
+            .filter_map(|b| cells.get(env, n, w, b))
+            .map(|b| not_below(ovi, b))
+            .collect();
+        if !parts.is_empty() {
+            out.push(comparisons("ovi-best-small-widths", env, n, w, parts));
+        }
+    }
+    out
+}
+
+/// `interactive-best`: at each width, OVI and DAgger each not below SPOIL or BC.
+fn interactive_best(cells: &Cells, env: &str, n: usize) -> Vec<Check> {
+    let mut out = Vec::new();
+    for w in cells.widths(env, n) {
+        let mut parts = Vec::new();
+        for a in ["OVI", "DAgger"] {
+            for b in ["SPOIL", "BC"] {
+                if let (Some(a), Some(b)) = (cells.get(env, n, w, a), cells.get(env, n, w, b)) {
+                    parts.push(not_below(a, b));
+                }
+            }
+        }
+        if !parts.is_empty() {
+            out.push(comparisons("interactive-best", env, n, w, parts));
+        }
+    }
+    out
+}
+
+/// Every check the cells allow (a check whose cells are missing is skipped, not failed).
+pub fn check(rows: &[CellRow]) -> Vec<Check> {
+    let cells = Cells::new(rows);
+    let mut env_n: Vec<(&str, usize)> = rows.iter().map(|r| (r.env.as_str(), r.n_trajectories)).collect();
+    env_n.sort();
+    env_n.dedup();
     let mut out = Vec::new();
     for &(env, n) in &env_n {
         let value_env = env_is(env, "CartPole") || env_is(env, "Acrobot");
         let interactive_env = env_is(env, "LunarLander") || env_is(env, "Pendulum");
         let largest_n = env_n.iter().filter(|(e, _)| *e == env).map(|&(_, m)| m).max() == Some(n);
         if value_env && largest_n {
-            let at64: Option<Vec<&CellRow>> = ALL.iter().map(|a| get(env, n, 64, a)).collect();
-            if let Some(at64) = at64 {
-                let holds = at64.iter().all(|c| c.normalized_mean >= NEAR_EXPERT);
-                let detail = at64
-                    .iter()
-                    .map(|c| format!("{} {:.3}±{:.3}", c.algorithm, c.normalized_mean, c.normalized_sem))
-                    .collect::<Vec<_>>()
-                    .join(", ");
-                out.push(Check {
-                    claim: "width64-near-expert",
-                    env: env.to_string(),
-                    n_trajectories: n,
-                    width: Some(64),
-                    holds,
-                    detail: format!("all ≥ {NEAR_EXPERT}: {detail}"),
-                });
-            }
+            out.extend(width64_near_expert(&cells, env, n));
         }
         if value_env {
-            for w in widths(env, n).into_iter().filter(|&w| w <= 4) {
-                let Some(ovi) = get(env, n, w, "OVI") else {
-                    continue;
-                };
-                let parts: Vec<(bool, String)> = ALL[1..]
-                    .iter()
-                    .filter_map(|b| get(env, n, w, b))
-                    .map(|b| not_below(ovi, b))
-                    .collect();
-                if parts.is_empty() {
-                    continue;
-                }
-                out.push(Check {
-                    claim: "ovi-best-small-widths",
-                    env: env.to_string(),
-                    n_trajectories: n,
-                    width: Some(w),
-                    holds: parts.iter().all(|p| p.0),
-                    detail: parts.into_iter().map(|p| p.1).collect::<Vec<_>>().join("; "),
-                });
-            }
+            out.extend(ovi_best_small_widths(&cells, env, n));
         }
         if interactive_env {
-            for w in widths(env, n) {
-                let mut parts = Vec::new();
-                for a in ["OVI", "DAgger"] {
-                    for b in ["SPOIL", "BC"] {
-                        if let (Some(a), Some(b)) = (get(env, n, w, a), get(env, n, w, b)) {
-                            parts.push(not_below(a, b));
-                        }
-                    }
-                }
-                if parts.is_empty() {
-                    continue;
-                }
-                out.push(Check {
-                    claim: "interactive-best",
-                    env: env.to_string(),
-                    n_trajectories: n,
-                    width: Some(w),
-                    holds: parts.iter().all(|p| p.0),
-                    detail: parts.into_iter().map(|p| p.1).collect::<Vec<_>>().join("; "),
-                });
-            }
+            out.extend(interactive_best(&cells, env, n));
         }
     }
     out

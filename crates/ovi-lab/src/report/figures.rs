@@ -4,7 +4,7 @@
 use crate::out::plot::{self, Figure, LineStyle, Series};
 use crate::report::cells::CellRow;
 use crate::LabError;
-use std::collections::BTreeMap;
+use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
 fn algo_color(a: &str) -> usize {
@@ -17,6 +17,66 @@ fn algo_color(a: &str) -> usize {
     }
 }
 
+/// The x axis of a panel: width at a fixed N, or N at a fixed width.
+#[derive(Clone, Copy)]
+enum Axis {
+    Width { n: usize },
+    Budget { width: usize },
+}
+
+impl Axis {
+    fn point(self, r: &CellRow) -> Option<f64> {
+        match self {
+            Axis::Width { n } => (r.n_trajectories == n).then_some(r.width as f64),
+            Axis::Budget { width } => (r.width == width).then_some(r.n_trajectories as f64),
+        }
+    }
+}
+
+/// One algorithm's curve on `env` along `axis`; the reference's is dashed.
+fn series_of(src: &[CellRow], env: &str, algo: &str, axis: Axis, reference: bool) -> Series {
+    let mut points: Vec<(f64, f64, f64)> = src
+        .iter()
+        .filter(|r| r.env == env && r.algorithm == algo)
+        .filter_map(|r| axis.point(r).map(|x| (x, r.normalized_mean, r.normalized_sem)))
+        .collect();
+    points.sort_by(|a, b| a.0.total_cmp(&b.0));
+    Series {
+        name: if reference {
+            format!("{algo} (paper)")
+        } else {
+            algo.to_string()
+        },
+        points,
+        style: if reference {
+            LineStyle::Dashed
+        } else {
+            LineStyle::Solid
+        },
+        color: algo_color(algo),
+    }
+}
+
+/// Our curve and, when given, the reference's, per algorithm; empty curves dropped.
+fn panel_series(rows: &[CellRow], reference: Option<&[CellRow]>, env: &str, axis: Axis) -> Vec<Series> {
+    let mut series = Vec::new();
+    for a in ["OVI", "SPOIL", "BC", "DAgger"] {
+        series.push(series_of(rows, env, a, axis, false));
+        if let Some(p) = reference {
+            series.push(series_of(p, env, a, axis, true));
+        }
+    }
+    series.retain(|s| !s.points.is_empty());
+    series
+}
+
+/// Draws one panel to `dir/stem.{png,svg}` and returns the PNG's path.
+fn save_panel(fig: &Figure, dir: &Path, stem: String) -> Result<PathBuf, LabError> {
+    let stem = dir.join(stem);
+    plot::save(fig, &stem)?;
+    Ok(stem.with_extension("png"))
+}
+
 /// Figures: per env, normalized return vs width at N = 10 (fig:size_scaling) when present;
 /// per (env, width) with several N, normalized return vs N (a fig:gym panel). Reference
 /// curves, when given, are dashed.
@@ -26,99 +86,44 @@ pub fn figures(
     dir: &Path,
 ) -> Result<Vec<PathBuf>, LabError> {
     let mut written = Vec::new();
-    let envs: Vec<String> = rows.iter().map(|r| r.env.clone()).fold(Vec::new(), |mut v, e| {
-        if !v.contains(&e) {
-            v.push(e);
+    let mut envs: Vec<&str> = Vec::new();
+    for r in rows {
+        if !envs.contains(&r.env.as_str()) {
+            envs.push(&r.env);
         }
-        v
-    });
-    let algos = ["OVI", "SPOIL", "BC", "DAgger"];
-    let series_of = |src: &[CellRow], env: &str, algo: &str, by_width: bool, fixed: usize, dashed: bool| {
-        let mut pts: Vec<(f64, f64, f64)> = src
-            .iter()
-            .filter(|r| {
-                r.env == env
-                    && r.algorithm == algo
-                    && if by_width {
-                        r.n_trajectories == fixed
-                    } else {
-                        r.width == fixed
-                    }
-            })
-            .map(|r| {
-                (
-                    (if by_width { r.width } else { r.n_trajectories }) as f64,
-                    r.normalized_mean,
-                    r.normalized_sem,
-                )
-            })
-            .collect();
-        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-        Series {
-            name: if dashed {
-                format!("{algo} (paper)")
-            } else {
-                algo.to_string()
-            },
-            points: pts,
-            style: if dashed {
-                LineStyle::Dashed
-            } else {
-                LineStyle::Solid
-            },
-            color: algo_color(algo),
-        }
-    };
-    for env in &envs {
+    }
+    for env in envs {
         let tag = env.replace('-', "_");
-        // Our curve and, when given, the reference's, per algorithm; empty curves dropped.
-        let collect = |by_width: bool, fixed: usize| -> Vec<Series> {
-            let mut series = Vec::new();
-            for a in algos {
-                series.push(series_of(rows, env, a, by_width, fixed, false));
-                if let Some(p) = reference {
-                    series.push(series_of(p, env, a, by_width, fixed, true));
-                }
-            }
-            series.retain(|s| !s.points.is_empty());
-            series
-        };
-        if rows.iter().any(|r| &r.env == env && r.n_trajectories == 10) {
-            let series = collect(true, 10);
+        if rows.iter().any(|r| r.env == env && r.n_trajectories == 10) {
             let fig = Figure {
                 title: format!("{env}: N = 10"),
                 x_label: "learner width (units per layer)".into(),
                 y_label: "normalized return".into(),
                 log_x: true,
-                series,
+                series: panel_series(rows, reference, env, Axis::Width { n: 10 }),
             };
-            let stem = dir.join(format!("size_scaling_{tag}"));
-            plot::save(&fig, &stem)?;
-            written.push(stem.with_extension("png"));
+            written.push(save_panel(&fig, dir, format!("size_scaling_{tag}"))?);
         }
-        let mut widths: Vec<usize> = rows.iter().filter(|r| &r.env == env).map(|r| r.width).collect();
+        let mut widths: Vec<usize> = rows.iter().filter(|r| r.env == env).map(|r| r.width).collect();
         widths.sort();
         widths.dedup();
         for w in widths {
-            let ns: BTreeMap<usize, ()> = rows
+            let ns: BTreeSet<usize> = rows
                 .iter()
-                .filter(|r| &r.env == env && r.width == w)
-                .map(|r| (r.n_trajectories, ()))
+                .filter(|r| r.env == env && r.width == w)
+                .map(|r| r.n_trajectories)
                 .collect();
             if ns.len() < 2 {
                 continue;
             }
-            let series = collect(false, w);
             let fig = Figure {
                 title: format!("{env}: width {w}"),
                 x_label: "N (expert trajectories / labelled rounds)".into(),
                 y_label: "normalized return".into(),
                 log_x: false,
-                series,
+                series: panel_series(rows, reference, env, Axis::Budget { width: w }),
             };
-            let stem = dir.join(format!("gym_{tag}_w{w}"));
-            plot::save(&fig, &stem)?;
-            written.push(stem.with_extension("png"));
+            written.push(save_panel(&fig, dir, format!("gym_{tag}_w{w}"))?);
         }
     }
     Ok(written)

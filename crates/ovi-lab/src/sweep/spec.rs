@@ -72,7 +72,8 @@ impl SweepSpec {
         let err = |e: &dyn std::fmt::Display| LabError::Invalid(format!("{origin}: {e}"));
         let mut table: toml::Table = toml::from_str(text).map_err(|e| err(&e))?;
         let grid: Grid = toml::from_str(text).map_err(|e| err(&e))?;
-        table.retain(|k, _| !GRID_KEYS.iter().any(|g| *g == k));
+        let grid_key = |k: &str| GRID_KEYS.contains(&k);
+        table.retain(|k, _| !grid_key(k));
         // toml names the table an error is in ("in `bc`").
         let config: IlConfig = toml::Value::Table(table).try_into().map_err(|e| err(&e))?;
         let spec = SweepSpec {

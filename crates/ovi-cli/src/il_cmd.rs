@@ -3,14 +3,13 @@
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use ovi_il::{Algo, IlConfig, RunSpec};
-use ovi_lab::expert::load_expert;
+use ovi_lab::expert::load_experts;
 use ovi_lab::paper::presets::{keep_envs_with_experts, preset, PRESETS};
 use ovi_lab::reference::Reference;
 use ovi_lab::sweep::{
     default_jobs, parse_shard, read_config, run_single, run_sweep, slurm_script, SingleRun, SweepOptions,
     SweepSpec,
 };
-use std::collections::BTreeMap;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
@@ -29,9 +28,9 @@ pub struct RunArgs {
     /// Gymnasium id: CartPole-v1, Acrobot-v1, LunarLander-v3, Pendulum-v1.
     #[arg(long)]
     env: String,
-    /// ovi, spoil, bc or dagger.
+    /// ovi, spoil, bc or dagger (any case).
     #[arg(long)]
-    algo: String,
+    algo: Algo,
     /// Hidden units per layer of the learner.
     #[arg(long, default_value_t = 64)]
     width: usize,
@@ -86,18 +85,8 @@ pub struct ReportArgs {
     compare: Option<PathBuf>,
 }
 
-fn experts_by_env(args: &[String]) -> Result<BTreeMap<String, ovi_expert::Expert>> {
-    let mut m = BTreeMap::new();
-    for a in args {
-        let (env, e) = load_expert(a)?;
-        m.insert(env, e);
-    }
-    Ok(m)
-}
-
 pub fn run(a: RunArgs) -> Result<()> {
-    let algo = Algo::parse(&a.algo)
-        .with_context(|| format!("--algo {:?}: choose ovi, spoil, bc or dagger", a.algo))?;
+    let algo = a.algo;
     let d = ovi_il::env_defaults(&a.env).with_context(|| {
         format!(
             "--env {:?}: choose one of {}",
@@ -166,7 +155,7 @@ pub fn sweep(a: SweepArgs) -> Result<()> {
         jobs: a.jobs.unwrap_or_else(default_jobs),
         shard: a.shard.as_deref().map(parse_shard).transpose()?,
         progress: std::io::stderr().is_terminal(),
-        experts: experts_by_env(&a.expert)?,
+        experts: load_experts(&a.expert)?,
         reference: Some(reference()),
     };
     let t = std::time::Instant::now();
@@ -206,7 +195,7 @@ pub fn reproduce(
     experts: &[String],
 ) -> Result<()> {
     let mut specs = preset(name, seeds, full)?;
-    let experts = experts_by_env(experts)?;
+    let experts = load_experts(experts)?;
     let reference = reference();
     // Quick runs skip envs without an available expert (with a note); --full insists.
     for note in keep_envs_with_experts(&mut specs, &experts, Some(&reference), full)? {

@@ -6,6 +6,7 @@ use crate::reference::Reference;
 use crate::LabError;
 use ovi_expert::Expert;
 use ovi_il::ExpertOracle;
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// An [`Expert`] seen through the learners' oracle trait.
@@ -73,6 +74,17 @@ pub fn load_expert(arg: &str) -> Result<(String, Expert), LabError> {
         }
     }
     Ok((id, expert))
+}
+
+/// Loads each `FILE` or `ENV=FILE` ([`load_expert`]), keyed by canonical env id (a later
+/// one for the same env wins).
+pub fn load_experts(args: &[String]) -> Result<BTreeMap<String, Expert>, LabError> {
+    let mut m = BTreeMap::new();
+    for a in args {
+        let (env, e) = load_expert(a)?;
+        m.insert(env, e);
+    }
+    Ok(m)
 }
 
 /// The default expert for `env_id`: the shipped one, else the paper's SB3 expert in the

@@ -16,7 +16,6 @@
 //! Library code takes every path as an argument. Results, records and plots are written
 //! here (and by the CLI); weight files go through `ovi_nn::io`.
 
-pub mod compat;
 pub mod expert;
 pub mod out;
 pub mod paper;

@@ -10,7 +10,8 @@
 //! - [`algos`]: OVI (`alg:interactive_finite-H`), alg:arbitrary_nu, RAOVI (`alg:adaptive`),
 //!   SPOIL (as analysed: `d = d^E`), Q-OVI (`alg:exp_weights_finite_H`), discounted Q-OVI
 //!   (`alg:exp_weights`), tabular BC and DAgger. Each has a config whose `theorem`
-//!   constructor gives the theorem's parameters.
+//!   constructor gives the theorem's parameters. [`Algorithm`] chooses one by name
+//!   (`FromStr`, any case) and runs it on a [`format::Problem`] with its default parameters.
 //! - [`instances`]: thm:lower, thm:lower_any_algo, the reward-realizability family, the
 //!   Exogenous Block MDP, the support-indicator class, the suboptimal-expert instance.
 //! - [`format`]: the JSON file format (parsing from strings; no file I/O here).

@@ -15,9 +15,8 @@
 //! The grid keys are read here; every other key goes to [`IlConfig`], which refuses unknown
 //! ones. [`SweepSpec::validate`] checks the grid and the config before any run.
 
-use crate::compat::ValidateIlConfig as _;
 use crate::LabError;
-use ovi_il::{env_defaults, Algo, IlConfig};
+use ovi_il::{env_defaults, Algo, IlConfig, IlError};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -45,7 +44,7 @@ const GRID_KEYS: [&str; 7] = ["name", "envs", "algos", "widths", "n_traj", "seed
 struct Grid {
     name: String,
     envs: Vec<String>,
-    algos: Vec<String>,
+    algos: Vec<Algo>,
     widths: Vec<usize>,
     n_traj: Vec<usize>,
     seeds: Vec<u64>,
@@ -57,13 +56,12 @@ fn bad(field: &str, msg: impl std::fmt::Display) -> LabError {
     LabError::Invalid(format!("sweep spec: field `{field}`: {msg}"))
 }
 
-fn parse_algo(a: &str) -> Result<Algo, LabError> {
-    Algo::parse(a).ok_or_else(|| {
-        bad(
-            "algos",
-            format!("unknown algorithm {a:?} (known: ovi, spoil, bc, dagger)"),
-        )
-    })
+/// A config error in the spec's words (`sweep spec: field `ovi.q_lr`: …`).
+fn config_error(e: IlError) -> LabError {
+    match e {
+        IlError::Config { field, message } => bad(&field, message),
+        e => LabError::Invalid(format!("sweep spec: {e}")),
+    }
 }
 
 impl SweepSpec {
@@ -79,11 +77,7 @@ impl SweepSpec {
         let spec = SweepSpec {
             name: grid.name,
             envs: grid.envs,
-            algos: grid
-                .algos
-                .iter()
-                .map(|a| parse_algo(a))
-                .collect::<Result<_, _>>()?,
+            algos: grid.algos,
             widths: grid.widths,
             n_traj: grid.n_traj,
             seeds: grid.seeds,
@@ -136,9 +130,7 @@ impl SweepSpec {
         if self.n_traj.contains(&0) {
             return Err(bad("n_traj", "N = 0 is not a budget (must be ≥ 1)"));
         }
-        self.config
-            .validate()
-            .map_err(|e| LabError::Invalid(format!("sweep spec: {e}")))
+        self.config.validate().map_err(config_error)
     }
 
     /// Canonical env ids, deduplicated, in spec order.
@@ -170,11 +162,7 @@ impl SweepSpec {
 /// (unknown keys refused), checked by [`IlConfig::validate`]; errors name the file.
 pub fn read_config(path: &Path) -> Result<IlConfig, LabError> {
     let text = crate::out::io::read_text(path)?;
-    let origin = path.display();
-    let cfg: IlConfig = toml::from_str(&text).map_err(|e| LabError::Invalid(format!("{origin}: {e}")))?;
-    cfg.validate()
-        .map_err(|e| LabError::Invalid(format!("{origin}: {e}")))?;
-    Ok(cfg)
+    IlConfig::from_toml(&text).map_err(|e| LabError::Invalid(format!("{}: {e}", path.display())))
 }
 
 #[cfg(test)]

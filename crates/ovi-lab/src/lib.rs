@@ -9,7 +9,7 @@
 //! - [`paper`]: the paper's experiments — the three tabular reproductions and the presets of
 //!   its Gymnasium figures.
 //! - [`expert`]: experts (files, SB3 zips, shipped) as the learners' oracle;
-//!   [`reference`]: the layout of the paper's reference files, in a directory the caller names.
+//!   [`reference`](mod@reference): the layout of the paper's reference files, in a directory the caller names.
 //! - [`tabular`]: `ovi tabular run|evaluate|instance` on the user's MDP files.
 //! - [`out`]: atomic writes, the summary schema and statistics, PNG/SVG plots.
 //!

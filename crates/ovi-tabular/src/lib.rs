@@ -14,7 +14,7 @@
 //!   (`FromStr`, any case) and runs it on a [`format::Problem`] with its default parameters.
 //! - [`instances`]: thm:lower, thm:lower_any_algo, the reward-realizability family, the
 //!   Exogenous Block MDP, the support-indicator class, the suboptimal-expert instance.
-//! - [`format`]: the JSON file format (parsing from strings; no file I/O here).
+//! - [`format`](mod@format): the JSON file format (parsing from strings; no file I/O here).
 //!
 //! Everything is a pure function of its inputs and a [`SimRng`] stream.
 

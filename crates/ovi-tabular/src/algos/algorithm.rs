@@ -1,5 +1,5 @@
 //! The tabular algorithms as one choice: [`Algorithm`] (parsed from its name), its default
-//! parameters ([`Params`], `None` = the default) and [`run`], which runs the chosen
+//! parameters ([`Params`], `None` = the default) and [`Algorithm::run`], which runs the chosen
 //! algorithm on a [`Problem`]. This is what `ovi tabular run` offers; the match over
 //! algorithms lives here, beside the algorithms, not in the command line.
 

@@ -10,10 +10,11 @@
 //! - [`algos`]: OVI (`alg:interactive_finite-H`), alg:arbitrary_nu, RAOVI (`alg:adaptive`),
 //!   SPOIL (as analysed: `d = d^E`), Q-OVI (`alg:exp_weights_finite_H`), discounted Q-OVI
 //!   (`alg:exp_weights`), tabular BC and DAgger. Each has a config whose `theorem`
-//!   constructor gives the theorem's parameters.
+//!   constructor gives the theorem's parameters. [`Algorithm`] chooses one by name
+//!   (`FromStr`, any case) and runs it on a [`format::Problem`] with its default parameters.
 //! - [`instances`]: thm:lower, thm:lower_any_algo, the reward-realizability family, the
 //!   Exogenous Block MDP, the support-indicator class, the suboptimal-expert instance.
-//! - [`format`]: the JSON file format (parsing from strings; no file I/O here).
+//! - [`format`](mod@format): the JSON file format (parsing from strings; no file I/O here).
 //!
 //! Everything is a pure function of its inputs and a [`SimRng`] stream.
 
@@ -31,6 +32,9 @@ pub mod oracle;
 pub mod rng;
 pub mod softmax;
 
+pub use algos::algorithm::{
+    Algorithm, Outcome as AlgorithmOutcome, Params as AlgorithmParams, UnknownAlgorithm,
+};
 pub use class::{FiniteClass, LinearClass, Member, ThetaSet, TieBreak, ValueClass};
 pub use discounted::DiscountedMdp;
 pub use error::{Result, TabularError};

@@ -1,9 +1,12 @@
 //! Experts for the imitation-learning runs: [`ovi_expert::Expert`] (ovi expert files, SB3
-//! zips converted on load, shipped experts) as an [`ovi_il::ExpertOracle`].
+//! zips converted on load, shipped experts) as an [`ovi_il::ExpertOracle`], which is how
+//! ovi-il sees an expert without depending on ovi-expert.
 
+use crate::reference::Reference;
 use crate::LabError;
 use ovi_expert::Expert;
 use ovi_il::ExpertOracle;
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// An [`Expert`] seen through the learners' oracle trait.
@@ -73,30 +76,28 @@ pub fn load_expert(arg: &str) -> Result<(String, Expert), LabError> {
     Ok((id, expert))
 }
 
-/// The default expert for `env_id`: the shipped one, else the paper's SB3 expert in
-/// `../shared/reference/experts/` (CartPole, Acrobot) when present.
-pub fn default_expert(env_id: &str) -> Result<Expert, LabError> {
+/// Loads each `FILE` or `ENV=FILE` ([`load_expert`]), keyed by canonical env id (a later
+/// one for the same env wins).
+pub fn load_experts(args: &[String]) -> Result<BTreeMap<String, Expert>, LabError> {
+    let mut m = BTreeMap::new();
+    for a in args {
+        let (env, e) = load_expert(a)?;
+        m.insert(env, e);
+    }
+    Ok(m)
+}
+
+/// The default expert for `env_id`: the shipped one, else the paper's SB3 expert in the
+/// `reference` directory (CartPole, Acrobot) when it is there.
+pub fn default_expert(env_id: &str, reference: Option<&Reference>) -> Result<Expert, LabError> {
     match Expert::shipped(env_id) {
         Ok(e) => Ok(e),
-        Err(shipped_err) => {
-            let file = match env_id {
-                "CartPole-v1" => "ppo_CartPole_v1.zip",
-                "Acrobot-v1" => "ppo_Acrobot_v1.zip",
-                _ => {
-                    return Err(LabError::Invalid(format!(
-                        "no expert for {env_id}: {shipped_err}; pass --expert FILE"
-                    )))
-                }
-            };
-            let p = Path::new("../shared/reference/experts").join(file);
-            if p.exists() {
-                Ok(load_expert(&p.display().to_string())?.1)
-            } else {
-                Err(LabError::Invalid(format!(
-                    "no expert for {env_id}: {shipped_err}; pass --expert FILE"
-                )))
-            }
-        }
+        Err(shipped_err) => match reference.and_then(|r| r.sb3_expert(env_id)) {
+            Some(p) => Ok(load_expert(&p.display().to_string())?.1),
+            None => Err(LabError::Invalid(format!(
+                "no expert for {env_id}: {shipped_err}; pass --expert FILE"
+            ))),
+        },
     }
 }
 

@@ -1,17 +1,16 @@
 //! `ovi run | sweep | report` and the Gym reproductions (`size-scaling`, `gym-grid`).
 
 use anyhow::{bail, Context, Result};
-use clap::Args;
+use clap::{Args, Subcommand};
 use ovi_il::{Algo, IlConfig, RunSpec};
 use ovi_lab::expert::load_experts;
 use ovi_lab::paper::presets::{keep_envs_with_experts, preset, PRESETS};
 use ovi_lab::reference::Reference;
 use ovi_lab::sweep::{
-    default_jobs, parse_shard, read_config, run_single, run_sweep, slurm_script, SingleRun, SweepOptions,
-    SweepSpec,
+    default_jobs, parse_shard, read_config, run_single, run_sweep, write_slurm, SingleRun, SlurmRequest,
+    SweepOptions, SweepSpec,
 };
-use std::io::IsTerminal;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// Where the paper's reference files are looked for by default (relative to the working
 /// directory): the authors' SB3 experts in `experts/` (used for an env without a shipped
@@ -50,13 +49,19 @@ pub struct RunArgs {
     json: bool,
 }
 
+/// `ovi sweep SPEC --out DIR` runs a sweep; `ovi sweep slurm SPEC --out DIR` writes its Slurm
+/// scripts instead.
 #[derive(Args)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
 pub struct SweepArgs {
-    /// SPEC.toml, or `slurm` followed by SPEC.toml to print a Slurm array script.
-    first: String,
-    second: Option<PathBuf>,
-    #[arg(long)]
-    out: PathBuf,
+    #[command(subcommand)]
+    command: Option<SweepCommand>,
+    /// The sweep spec (TOML).
+    #[arg(required = true)]
+    spec: Option<PathBuf>,
+    /// Results directory (runs.jsonl; resumed if it has records).
+    #[arg(long, required = true)]
+    out: Option<PathBuf>,
     /// Parallel runs (default: all cores; each run is single-threaded).
     #[arg(long)]
     jobs: Option<usize>,
@@ -66,15 +71,56 @@ pub struct SweepArgs {
     /// Experts (repeatable): ovi expert files or SB3 zips, each for the env it was made for.
     #[arg(long)]
     expert: Vec<String>,
-    /// slurm: number of array tasks.
-    #[arg(long, default_value_t = 10)]
-    shards: usize,
-    /// slurm: CPUs per task.
+    /// No progress bar or progress lines.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+#[derive(Subcommand)]
+enum SweepCommand {
+    /// Write a Slurm array script (task i runs shard i into DIR/shard-i) and a report job
+    /// script into DIR/slurm/, and print the commands that submit them.
+    Slurm(SlurmArgs),
+}
+
+#[derive(Args)]
+pub struct SlurmArgs {
+    /// The sweep spec (TOML); copied to DIR/slurm/spec.toml, which the tasks read.
+    spec: PathBuf,
+    /// Results directory (created now, with DIR/slurm/logs).
+    #[arg(long)]
+    out: PathBuf,
+    /// Array tasks (default: 10, at most one per planned run).
+    #[arg(long)]
+    shards: Option<usize>,
+    /// CPUs per task (the task runs that many runs in parallel).
     #[arg(long, default_value_t = 2)]
     cpus: usize,
-    /// slurm: time limit per task.
+    /// Time limit per task, in Slurm's formats (M, M:S, H:M:S, D-H, D-H:M, D-H:M:S, UNLIMITED).
     #[arg(long, default_value = "02:00:00")]
     time: String,
+    /// The ovi binary the tasks run (default: this one), as seen from the compute nodes.
+    #[arg(long)]
+    bin: Option<PathBuf>,
+    /// Experts (repeatable), passed to every task as absolute paths.
+    #[arg(long)]
+    expert: Vec<String>,
+    /// At most K tasks running at once (--array=0-N%K).
+    #[arg(long)]
+    throttle: Option<usize>,
+    #[arg(long)]
+    partition: Option<String>,
+    #[arg(long)]
+    account: Option<String>,
+    /// Memory per node (Slurm's --mem: 4000, 4G, …).
+    #[arg(long)]
+    mem: Option<String>,
+    /// The cluster's largest array (Slurm's MaxArraySize − 1).
+    #[arg(long, default_value_t = ovi_lab::sweep::slurm::DEFAULT_MAX_ARRAY_SIZE)]
+    max_array_size: usize,
+    /// Job name (default: the spec's name).
+    #[arg(long)]
+    job_name: Option<String>,
 }
 
 #[derive(Args)]
@@ -136,39 +182,62 @@ pub fn run(a: RunArgs) -> Result<()> {
 }
 
 pub fn sweep(a: SweepArgs) -> Result<()> {
-    if a.first == "slurm" {
-        let spec = a
-            .second
-            .context("usage: ovi sweep slurm SPEC.toml --out DIR [--shards N]")?;
-        SweepSpec::load(&spec)?;
-        if a.shards == 0 {
-            bail!("--shards: must be ≥ 1");
-        }
-        print!(
-            "{}",
-            slurm_script(&spec, &a.out, a.shards, a.cpus, &a.time, "ovi")
-        );
-        return Ok(());
+    if let Some(SweepCommand::Slurm(s)) = a.command {
+        return slurm(s);
     }
-    let spec = SweepSpec::load(Path::new(&a.first))?;
+    let (Some(spec_path), Some(out)) = (a.spec, a.out) else {
+        bail!("usage: ovi sweep SPEC.toml --out DIR");
+    };
+    let spec = SweepSpec::load(&spec_path)?;
     let opts = SweepOptions {
         jobs: a.jobs.unwrap_or_else(default_jobs),
         shard: a.shard.as_deref().map(parse_shard).transpose()?,
-        progress: std::io::stderr().is_terminal(),
+        progress: !a.quiet,
         experts: load_experts(&a.expert)?,
         reference: Some(reference()),
     };
     let t = std::time::Instant::now();
-    let s = run_sweep(&[spec], &a.out, &opts)?;
+    let s = run_sweep(&[spec], &out, &opts)?;
     eprintln!(
         "{}: {} planned, {} already done, {} ran in {:.1} s → {}",
-        a.first,
+        spec_path.display(),
         s.planned,
         s.skipped,
         s.ran,
         t.elapsed().as_secs_f64(),
         s.records_path.display()
     );
+    Ok(())
+}
+
+fn slurm(a: SlurmArgs) -> Result<()> {
+    let f = write_slurm(&SlurmRequest {
+        spec: a.spec,
+        out: a.out,
+        shards: a.shards,
+        cpus: a.cpus,
+        time: a.time,
+        bin: a.bin,
+        experts: a.expert,
+        throttle: a.throttle,
+        partition: a.partition,
+        account: a.account,
+        mem: a.mem,
+        max_array_size: a.max_array_size,
+        job_name: a.job_name,
+    })?;
+    eprintln!(
+        "{} runs in {} array tasks of {} CPUs; wrote {}, {} and {} (logs in {})",
+        f.planned,
+        f.job.shards,
+        f.job.cpus,
+        f.sweep_script.display(),
+        f.report_script.display(),
+        f.job.spec.display(),
+        f.logs.display()
+    );
+    eprintln!("submit the array, then the report after it:");
+    print!("{}", f.submit_commands());
     Ok(())
 }
 
@@ -193,6 +262,7 @@ pub fn reproduce(
     out: Option<PathBuf>,
     jobs: Option<usize>,
     experts: &[String],
+    quiet: bool,
 ) -> Result<()> {
     let mut specs = preset(name, seeds, full)?;
     let experts = load_experts(experts)?;
@@ -205,7 +275,7 @@ pub fn reproduce(
     let opts = SweepOptions {
         jobs: jobs.unwrap_or_else(default_jobs),
         shard: None,
-        progress: std::io::stderr().is_terminal(),
+        progress: !quiet,
         experts,
         reference: Some(reference.clone()),
     };

@@ -36,7 +36,7 @@ enum Command {
     Env(env_cmd::EnvCommand),
     /// Train one imitation learner (ovi, spoil, bc, dagger) on a Gym env and print its record.
     Run(il_cmd::RunArgs),
-    /// Run a sweep spec (TOML) in parallel, resumable; `ovi sweep slurm SPEC` prints a Slurm script.
+    /// Run a sweep spec (TOML) in parallel, resumable; `ovi sweep slurm SPEC` writes Slurm scripts.
     Sweep(il_cmd::SweepArgs),
     /// Aggregate a sweep directory: CSV/JSON, figures, markdown table (--compare CSV).
     Report(il_cmd::ReportArgs),
@@ -71,6 +71,9 @@ struct ReproduceArgs {
     /// size-scaling / gym-grid: expert files (repeatable; ovi expert or SB3 zip).
     #[arg(long)]
     expert: Vec<String>,
+    /// No progress bar or progress lines.
+    #[arg(long, short)]
+    quiet: bool,
 }
 
 #[derive(Subcommand)]
@@ -148,7 +151,7 @@ fn emit(value: &serde_json::Value, out: Option<&PathBuf>) -> Result<()> {
 
 fn reproduce(a: ReproduceArgs) -> Result<()> {
     if il_cmd::is_gym_experiment(&a.experiment) {
-        return il_cmd::reproduce(&a.experiment, a.seeds, a.full, a.out, a.jobs, &a.expert);
+        return il_cmd::reproduce(&a.experiment, a.seeds, a.full, a.out, a.jobs, &a.expert, a.quiet);
     }
     let which: Vec<Synthetic> = if a.experiment == "all" {
         Synthetic::ALL.to_vec()
@@ -162,7 +165,7 @@ fn reproduce(a: ReproduceArgs) -> Result<()> {
             )
         })?]
     };
-    let progress = std::io::stderr().is_terminal();
+    let progress = !a.quiet && std::io::stderr().is_terminal();
     for w in which {
         let out = match (&a.out, a.experiment.as_str()) {
             (Some(o), "all") => o.join(w.name()),

@@ -135,26 +135,110 @@ fn records_do_not_depend_on_the_instruction_set() {
     assert_eq!(all[0], all[2], "AVX-512 vs SSE2");
 }
 
+/// `ovi sweep slurm` writes the array and report scripts (absolute, quoted paths; this
+/// binary; the spec copied) and prints the submit commands; each array task, run by bash as
+/// Slurm would (SLURM_ARRAY_TASK_ID, SLURM_CPUS_PER_TASK set), writes its shard, and the
+/// shards' records are those of a local sweep.
 #[test]
-fn slurm_script_is_generated_for_a_valid_spec() {
+fn slurm_scripts_run_as_tasks_give_the_local_records() {
     let t = tempfile::tempdir().unwrap();
     let spec = write_spec(t.path(), &write_expert(t.path()), 3, 2);
+    let out = t.path().join("out dir; it's");
     let s = Command::new(env!("CARGO_BIN_EXE_ovi"))
-        .args([
-            "sweep",
-            "slurm",
-            spec.to_str().unwrap(),
-            "--out",
-            "out",
-            "--shards",
-            "4",
-        ])
+        .args(["sweep", "slurm", spec.to_str().unwrap(), "--out"])
+        .arg(&out)
+        .args(["--shards", "2", "--cpus", "1", "--time", "10:00"])
         .output()
         .unwrap();
     assert!(s.status.success(), "{}", String::from_utf8_lossy(&s.stderr));
-    let script = String::from_utf8_lossy(&s.stdout);
-    assert!(script.contains("#SBATCH --array=0-3"));
-    assert!(script.contains("--shard $SLURM_ARRAY_TASK_ID/4"));
+    let out = out.canonicalize().unwrap();
+    let stdout = String::from_utf8_lossy(&s.stdout);
+    let script = out.join("slurm/sweep.sbatch");
+    let report = out.join("slurm/report.sbatch");
+    let q = |p: &Path| format!("'{}'", p.display().to_string().replace('\'', "'\\''"));
+    assert_eq!(
+        stdout,
+        format!(
+            "jid=$(sbatch --parsable {})\nsbatch --dependency=afterok:$jid {}\n",
+            q(&script),
+            q(&report)
+        )
+    );
+    let text = std::fs::read_to_string(&script).unwrap();
+    assert!(text.contains("#SBATCH --array=0-1\n"), "{text}");
+    assert!(text.contains("--shard \"$SLURM_ARRAY_TASK_ID/2\""), "{text}");
+    let bin = std::fs::canonicalize(env!("CARGO_BIN_EXE_ovi")).unwrap();
+    assert!(text.contains(&format!("exec {} sweep", bin.display())), "{text}");
+    assert!(out.join("slurm/logs").is_dir());
+    assert_eq!(
+        std::fs::read_to_string(out.join("slurm/spec.toml")).unwrap(),
+        std::fs::read_to_string(&spec).unwrap()
+    );
+    // Editing the spec after generating does not change what the tasks run.
+    std::fs::write(&spec, "garbage").unwrap();
+    for task in ["0", "1"] {
+        let s = Command::new("bash")
+            .arg(&script)
+            .env("SLURM_ARRAY_TASK_ID", task)
+            .env("SLURM_CPUS_PER_TASK", "1")
+            .output()
+            .unwrap();
+        assert!(s.status.success(), "task {task}: {}", String::from_utf8_lossy(&s.stderr));
+    }
+    let mut got: Vec<String> = ["shard-0", "shard-1"]
+        .iter()
+        .flat_map(|d| records(&out.join(d)))
+        .collect();
+    got.sort();
+    let local = t.path().join("local");
+    sweep(&out.join("slurm/spec.toml"), &local, 2);
+    assert_eq!(got, records(&local));
+    // Outside an array the script says how to submit it.
+    let s = Command::new("bash").arg(&script).env_remove("SLURM_ARRAY_TASK_ID").output().unwrap();
+    assert!(!s.status.success());
+    assert!(String::from_utf8_lossy(&s.stderr).contains("sbatch"));
+}
+
+#[test]
+fn slurm_refuses_bad_arguments() {
+    let t = tempfile::tempdir().unwrap();
+    let spec = write_spec(t.path(), &write_expert(t.path()), 3, 2);
+    for (args, want) in [
+        (vec!["--shards", "2000"], "the spec plans 32 runs"),
+        (vec!["--cpus", "0"], "--cpus"),
+        (vec!["--time", "nonsense"], "--time"),
+        (vec!["--throttle", "0"], "--throttle"),
+    ] {
+        let s = Command::new(env!("CARGO_BIN_EXE_ovi"))
+            .args(["sweep", "slurm", spec.to_str().unwrap(), "--out"])
+            .arg(t.path().join("o"))
+            .args(&args)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&s.stderr);
+        assert!(!s.status.success() && err.contains(want), "{args:?}: {err}");
+    }
+    assert!(!t.path().join("o").exists());
+}
+
+/// Off a terminal a sweep prints progress lines; `--quiet` silences them.
+#[test]
+fn progress_lines_off_a_terminal_and_quiet() {
+    let t = tempfile::tempdir().unwrap();
+    let spec = write_spec(t.path(), &write_expert(t.path()), 3, 1);
+    for (quiet, out) in [(false, "a"), (true, "b")] {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_ovi"));
+        c.args(["sweep", spec.to_str().unwrap(), "--jobs", "2", "--out"])
+            .arg(t.path().join(out));
+        if quiet {
+            c.arg("--quiet");
+        }
+        let s = c.output().unwrap();
+        assert!(s.status.success());
+        let err = String::from_utf8_lossy(&s.stderr);
+        assert_eq!(err.contains("t: 16/16 runs (100%)"), !quiet, "{err}");
+        assert_eq!(err.contains("runs ("), !quiet, "{err}");
+    }
 }
 
 #[test]

@@ -1,9 +1,10 @@
 //! Imitation-learning sweeps: a TOML [`spec`] names a grid and one config; [`plan`] lists its
 //! runs (and what is left after a resume); [`runner`] runs them — the same [`runner::run_one`]
-//! serves `ovi run`; [`record`] is the run record and `runs.jsonl`; [`slurm`] is the
-//! cluster side (shards, array script).
+//! serves `ovi run`; [`record`] is the run record and `runs.jsonl`; [`progress`] reports
+//! on stderr; [`slurm`] is the cluster side (shards, array and report scripts).
 
 pub mod plan;
+pub mod progress;
 pub mod record;
 pub mod runner;
 pub mod slurm;
@@ -14,5 +15,5 @@ pub use record::{load_records, read_records, Key, Record};
 pub use runner::{
     default_jobs, run_one, run_single, run_sweep, SingleRecord, SingleRun, SweepOptions, SweepSummary,
 };
-pub use slurm::{parse_shard, slurm_script};
+pub use slurm::{parse_shard, write_slurm, SlurmFiles, SlurmJob, SlurmRequest};
 pub use spec::{read_config, SweepSpec};

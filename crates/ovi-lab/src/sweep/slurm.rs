@@ -1,8 +1,13 @@
-//! Sweeps on a cluster: `--shard i/n` (run every n-th run of the plan) and the Slurm array
-//! script whose tasks each run one shard into their own directory.
+//! Sweeps on a cluster: `--shard i/n` (run every n-th run of the plan) and `ovi sweep slurm`,
+//! which writes the two scripts a Slurm user would write — an array whose task `i` runs shard
+//! `i` into its own directory `DIR/shard-<i>`, and a report job to submit after it — with
+//! absolute, quoted paths, the generating binary, the spec copied into `DIR/slurm/`, and every
+//! argument checked before anything is submitted.
 
+use crate::expert::load_experts;
+use crate::sweep::spec::SweepSpec;
 use crate::LabError;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Parses `i/n` (0 ≤ i < n).
 pub fn parse_shard(s: &str) -> Result<(usize, usize), LabError> {
@@ -18,32 +23,432 @@ pub fn parse_shard(s: &str) -> Result<(usize, usize), LabError> {
     Ok((i, n))
 }
 
-/// A Slurm array script running shard `$SLURM_ARRAY_TASK_ID` of `shards` per task, each
-/// into its own directory `out/shard-<i>` (merge with `ovi report out`, which reads every
-/// `runs.jsonl` below it).
-pub fn slurm_script(
-    spec_path: &Path,
-    out: &Path,
-    shards: usize,
-    cpus: usize,
-    time: &str,
-    ovi_bin: &str,
-) -> String {
+/// The largest array Slurm accepts by default (`MaxArraySize=1001`: indices 0–1000).
+pub const DEFAULT_MAX_ARRAY_SIZE: usize = 1000;
+/// Array tasks when `--shards` is not given (fewer if the plan has fewer runs).
+pub const DEFAULT_SHARDS: usize = 10;
+
+/// What `ovi sweep slurm` was asked for, as typed (paths may be relative).
+#[derive(Clone, Debug)]
+pub struct SlurmRequest {
+    pub spec: PathBuf,
+    pub out: PathBuf,
+    /// Array tasks; `None`: [`DEFAULT_SHARDS`], at most one per planned run.
+    pub shards: Option<usize>,
+    pub cpus: usize,
+    pub time: String,
+    /// The `ovi` binary the tasks run (default: the one running now).
+    pub bin: Option<PathBuf>,
+    /// `--expert` arguments (`FILE` or `ENV=FILE`), passed to every task.
+    pub experts: Vec<String>,
+    /// At most this many tasks at once (`--array=0-N%K`).
+    pub throttle: Option<usize>,
+    pub partition: Option<String>,
+    pub account: Option<String>,
+    pub mem: Option<String>,
+    pub max_array_size: usize,
+    /// Default: the spec's `name`.
+    pub job_name: Option<String>,
+}
+
+/// A checked job: every path absolute, every value valid for Slurm. [`sweep_script`] and
+/// [`report_script`] are pure functions of it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SlurmJob {
+    pub bin: PathBuf,
+    /// The results directory (`#SBATCH --chdir`).
+    pub out: PathBuf,
+    /// The spec the tasks read: the copy in `out/slurm/spec.toml`.
+    pub spec: PathBuf,
+    /// `ENV=/absolute/file` for each `--expert`.
+    pub experts: Vec<String>,
+    pub shards: usize,
+    pub cpus: usize,
+    pub time: String,
+    pub throttle: Option<usize>,
+    pub partition: Option<String>,
+    pub account: Option<String>,
+    pub mem: Option<String>,
+    pub job_name: String,
+}
+
+/// What [`write_slurm`] wrote.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SlurmFiles {
+    pub job: SlurmJob,
+    /// Runs in the whole plan.
+    pub planned: usize,
+    pub sweep_script: PathBuf,
+    pub report_script: PathBuf,
+    pub logs: PathBuf,
+}
+
+impl SlurmFiles {
+    /// The two commands that submit the array and the report job after it.
+    pub fn submit_commands(&self) -> String {
+        format!(
+            "jid=$(sbatch --parsable {})\nsbatch --dependency=afterok:$jid {}\n",
+            shell_quote(&self.sweep_script.display().to_string()),
+            shell_quote(&self.report_script.display().to_string()),
+        )
+    }
+}
+
+fn invalid(m: impl Into<String>) -> LabError {
+    LabError::Invalid(m.into())
+}
+
+fn io_err(path: &Path) -> impl Fn(std::io::Error) -> LabError + '_ {
+    move |e| LabError::Io {
+        path: path.display().to_string(),
+        source: e,
+    }
+}
+
+/// Quotes `s` as one word for a POSIX shell: unchanged if it is only safe characters,
+/// else in single quotes, each `'` written as `'\''`.
+pub fn shell_quote(s: &str) -> String {
+    let safe = |b: u8| b.is_ascii_alphanumeric() || b"/._-+=:,@%".contains(&b);
+    if !s.is_empty() && s.bytes().all(safe) {
+        return s.to_string();
+    }
+    format!("'{}'", s.replace('\'', r"'\''"))
+}
+
+/// Quotes `s` as the value of an `#SBATCH` line (sbatch reads those itself, not the shell:
+/// double quotes group, a backslash escapes the next character, an unquoted `#` starts a
+/// comment).
+fn sbatch_quote(s: &str) -> String {
+    format!("\"{}\"", s.replace('\\', r"\\").replace('"', "\\\""))
+}
+
+/// Checks a time limit in one of Slurm's formats: `M`, `M:S`, `H:M:S`, `D-H`, `D-H:M`,
+/// `D-H:M:S`, `UNLIMITED` or `INFINITE`.
+pub fn check_time(t: &str) -> Result<(), LabError> {
+    let bad = || {
+        invalid(format!(
+            "--time {t:?}: expected a Slurm time limit: M, M:S, H:M:S, D-H, D-H:M, D-H:M:S, UNLIMITED or INFINITE (e.g. 90, 2:00:00, 1-12)"
+        ))
+    };
+    if t.eq_ignore_ascii_case("unlimited") || t.eq_ignore_ascii_case("infinite") {
+        return Ok(());
+    }
+    let num = |s: &str| !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit());
+    let (days, rest) = match t.split_once('-') {
+        Some((d, r)) => (Some(d), r),
+        None => (None, t),
+    };
+    let parts: Vec<&str> = rest.split(':').collect();
+    let ok = match days {
+        Some(d) => num(d) && parts.len() <= 3,
+        None => parts.len() <= 3,
+    };
+    if ok && parts.iter().all(|p| num(p)) {
+        Ok(())
+    } else {
+        Err(bad())
+    }
+}
+
+/// Checks `--mem`: a positive size with an optional unit K, M, G or T (Slurm's default: M).
+fn check_mem(m: &str) -> Result<(), LabError> {
+    let digits = m.trim_end_matches(['K', 'M', 'G', 'T', 'k', 'm', 'g', 't']);
+    let unit_len = m.len() - digits.len();
+    if unit_len <= 1 && !digits.is_empty() && digits.bytes().all(|b| b.is_ascii_digit()) {
+        Ok(())
+    } else {
+        Err(invalid(format!(
+            "--mem {m:?}: expected a size such as 4000, 4G or 500M (units K, M, G, T)"
+        )))
+    }
+}
+
+/// Checks a partition or account name: no whitespace, quotes, `#` or control characters.
+fn check_name(flag: &str, v: &str) -> Result<(), LabError> {
+    if v.is_empty()
+        || v.chars()
+            .any(|c| c.is_whitespace() || c.is_control() || "\"'\\#".contains(c))
+    {
+        return Err(invalid(format!(
+            "{flag} {v:?}: expected a Slurm name (no spaces, quotes, `#` or `\\`)"
+        )));
+    }
+    Ok(())
+}
+
+/// A job name from the spec's name: characters other than letters, digits, `.`, `_`, `-`
+/// become `_`.
+fn job_name(name: &str) -> String {
+    let n: String = name
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "._-".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    if n.is_empty() {
+        "ovi-sweep".into()
+    } else {
+        n
+    }
+}
+
+/// A path the scripts can carry: absolute, no newline or other control character (sbatch
+/// reads directives line by line).
+fn check_path(what: &str, p: &Path) -> Result<(), LabError> {
+    let s = p.display().to_string();
+    if s.chars().any(char::is_control) {
+        return Err(invalid(format!(
+            "{what} {s:?}: a path with a newline or control character cannot go in a Slurm script"
+        )));
+    }
+    Ok(())
+}
+
+/// `p` made absolute (resolving symlinks when it exists).
+fn absolute(p: &Path) -> Result<PathBuf, LabError> {
+    if let Ok(c) = std::fs::canonicalize(p) {
+        return Ok(c);
+    }
+    std::path::absolute(p).map_err(io_err(p))
+}
+
+/// The text of the spec copy the tasks read: the file as written, unless its `[experts]`
+/// names relative paths (relative to the spec's directory), which are made absolute.
+fn spec_copy(text: &str, spec_dir: &Path, origin: &str) -> Result<String, LabError> {
+    let mut table: toml::Table =
+        toml::from_str(text).map_err(|e| invalid(format!("{origin}: {e}")))?;
+    let Some(toml::Value::Table(experts)) = table.get_mut("experts") else {
+        return Ok(text.to_string());
+    };
+    let mut changed = false;
+    for (_, v) in experts.iter_mut() {
+        if let toml::Value::String(p) = v {
+            if Path::new(p.as_str()).is_relative() {
+                *p = absolute(&spec_dir.join(p.as_str()))?.display().to_string();
+                changed = true;
+            }
+        }
+    }
+    if !changed {
+        return Ok(text.to_string());
+    }
+    let body = toml::to_string(&table).map_err(|e| invalid(format!("{origin}: {e}")))?;
+    Ok(format!(
+        "# {origin}, copied by `ovi sweep slurm` with its [experts] paths made absolute.\n{body}"
+    ))
+}
+
+/// Checks `r`, copies the spec to `out/slurm/spec.toml` (atomically), creates the log
+/// directory `out/slurm/logs` and writes `out/slurm/sweep.sbatch` and `out/slurm/report.sbatch`.
+pub fn write_slurm(r: &SlurmRequest) -> Result<SlurmFiles, LabError> {
+    let spec = SweepSpec::load(&r.spec)?;
+    let planned = crate::sweep::plan::plan(std::slice::from_ref(&spec), None).len();
+    let shards = r.shards.unwrap_or(DEFAULT_SHARDS.min(planned));
+    if shards == 0 {
+        return Err(invalid("--shards: must be ≥ 1"));
+    }
+    if shards > planned {
+        return Err(invalid(format!(
+            "--shards {shards}: the spec plans {planned} runs, so at most {planned} tasks would have work"
+        )));
+    }
+    if r.max_array_size == 0 {
+        return Err(invalid("--max-array-size: must be ≥ 1"));
+    }
+    if shards > r.max_array_size {
+        return Err(invalid(format!(
+            "--shards {shards}: more than the cluster's array size limit {} (Slurm's default MaxArraySize; raise it with --max-array-size if your cluster allows more)",
+            r.max_array_size
+        )));
+    }
+    if r.cpus == 0 {
+        return Err(invalid("--cpus: must be ≥ 1"));
+    }
+    if r.throttle == Some(0) {
+        return Err(invalid("--throttle: must be ≥ 1 (tasks running at once)"));
+    }
+    check_time(&r.time)?;
+    if let Some(m) = &r.mem {
+        check_mem(m)?;
+    }
+    if let Some(p) = &r.partition {
+        check_name("--partition", p)?;
+    }
+    if let Some(a) = &r.account {
+        check_name("--account", a)?;
+    }
+    let job_name = match &r.job_name {
+        Some(n) => {
+            check_name("--job-name", n)?;
+            n.clone()
+        }
+        None => job_name(&spec.name),
+    };
+    // The experts are loaded now, so a bad file fails here and not in every task.
+    let mut experts = Vec::new();
+    for a in &r.experts {
+        let (env, _) = load_experts(std::slice::from_ref(a))?
+            .into_iter()
+            .next()
+            .ok_or_else(|| invalid(format!("--expert {a:?}: no expert")))?;
+        let file = match a.split_once('=') {
+            Some((e, f)) if ovi_il::env_defaults(e).is_some() => f,
+            _ => a.as_str(),
+        };
+        let file = absolute(Path::new(file))?;
+        check_path("--expert", &file)?;
+        experts.push(format!("{env}={}", file.display()));
+    }
+    let bin = match &r.bin {
+        Some(b) => {
+            let abs = absolute(b)?;
+            if !abs.is_file() {
+                return Err(invalid(format!("--bin {}: no such file", b.display())));
+            }
+            abs
+        }
+        None => std::env::current_exe()
+            .map_err(|e| invalid(format!("cannot tell this binary's path ({e}); pass --bin")))?,
+    };
+    check_path("--bin", &bin)?;
+    check_path("--out", &r.out)?;
+
+    std::fs::create_dir_all(&r.out).map_err(io_err(&r.out))?;
+    let out = absolute(&r.out)?;
+    if out.display().to_string().contains('\\') {
+        return Err(invalid(format!(
+            "--out {}: a backslash would turn off Slurm's %A_%a in the log names",
+            out.display()
+        )));
+    }
+    let dir = out.join("slurm");
+    let logs = dir.join("logs");
+    std::fs::create_dir_all(&logs).map_err(io_err(&logs))?;
+    let spec_src = absolute(&r.spec)?;
+    let text = crate::out::io::read_text(&spec_src)?;
+    let copy = spec_copy(
+        &text,
+        spec_src.parent().unwrap_or(Path::new("/")),
+        &spec_src.display().to_string(),
+    )?;
+    let spec_path = dir.join("spec.toml");
+    crate::out::io::write_atomic(&spec_path, copy.as_bytes())?;
+    let job = SlurmJob {
+        bin,
+        out,
+        spec: spec_path,
+        experts,
+        shards,
+        cpus: r.cpus,
+        time: r.time.clone(),
+        throttle: r.throttle,
+        partition: r.partition.clone(),
+        account: r.account.clone(),
+        mem: r.mem.clone(),
+        job_name,
+    };
+    let sweep_script = dir.join("sweep.sbatch");
+    let report_script = dir.join("report.sbatch");
+    crate::out::io::write_atomic(&sweep_script, sweep_script_text(&job).as_bytes())?;
+    crate::out::io::write_atomic(&report_script, report_script_text(&job).as_bytes())?;
+    Ok(SlurmFiles {
+        job,
+        planned,
+        sweep_script,
+        report_script,
+        logs,
+    })
+}
+
+/// The `#SBATCH` lines both scripts share: time, working directory, log file and the
+/// optional partition, account and memory.
+fn common_directives(j: &SlurmJob, log: &str) -> String {
+    let out = j.out.display().to_string();
+    let log = format!("{}/slurm/logs/{log}", out.replace('%', "%%"));
+    let mut s = format!(
+        "#SBATCH --time={}\n#SBATCH --chdir={}\n#SBATCH --output={}\n",
+        j.time,
+        sbatch_quote(&out),
+        sbatch_quote(&log),
+    );
+    for (flag, v) in [
+        ("partition", &j.partition),
+        ("account", &j.account),
+        ("mem", &j.mem),
+    ] {
+        if let Some(v) = v {
+            s.push_str(&format!("#SBATCH --{flag}={v}\n"));
+        }
+    }
+    s
+}
+
+/// The array script: task `i` runs `ovi sweep` on shard `i` into `out/shard-<i>` with as
+/// many parallel runs as CPUs Slurm gave it.
+pub fn sweep_script_text(j: &SlurmJob) -> String {
+    let q = |p: &Path| shell_quote(&p.display().to_string());
+    let throttle = j.throttle.map(|k| format!("%{k}")).unwrap_or_default();
+    let mut cmd = format!(
+        "exec {bin} sweep {spec} \\\n  --out {out}/shard-\"$SLURM_ARRAY_TASK_ID\" \\\n  --shard \"$SLURM_ARRAY_TASK_ID/{n}\" \\\n  --jobs \"${{SLURM_CPUS_PER_TASK:-{cpus}}}\"",
+        bin = q(&j.bin),
+        spec = q(&j.spec),
+        out = q(&j.out),
+        n = j.shards,
+        cpus = j.cpus,
+    );
+    for e in &j.experts {
+        cmd.push_str(&format!(" \\\n  --expert {}", shell_quote(e)));
+    }
+    let script = q(&j.out.join("slurm/sweep.sbatch"));
     format!(
         "#!/bin/bash\n\
-#SBATCH --job-name=ovi-sweep\n\
-#SBATCH --array=0-{last}\n\
+#SBATCH --job-name={name}\n\
+#SBATCH --array=0-{last}{throttle}\n\
+#SBATCH --ntasks=1\n\
 #SBATCH --cpus-per-task={cpus}\n\
-#SBATCH --time={time}\n\
-#SBATCH --output={out}/slurm-%A_%a.log\n\
-# Generated by `ovi sweep slurm`. Each array task runs one shard of the grid; a task that\n\
-# is killed and resubmitted resumes where it stopped.\n\
+{common}\
+# Generated by `ovi sweep slurm`: {n} array tasks, task i runs shard i/{n} of the spec\n\
+# copied to {spec} into {out}/shard-i.\n\
+# A task that is cancelled, fails or times out resumes where it stopped when resubmitted:\n\
+#   sbatch --array=i {script}\n\
+# then submit the report after it: sbatch --dependency=afterok:JOBID {report}\n\
 set -euo pipefail\n\
-{ovi_bin} sweep {spec} --out {out}/shard-$SLURM_ARRAY_TASK_ID --jobs {cpus} --shard $SLURM_ARRAY_TASK_ID/{shards}\n\
-# After all tasks: {ovi_bin} report {out}\n",
-        last = shards.saturating_sub(1),
-        spec = spec_path.display(),
-        out = out.display(),
+: \"${{SLURM_ARRAY_TASK_ID:?submit this script with sbatch, as an array}}\"\n\
+{cmd}\n",
+        name = j.job_name,
+        last = j.shards - 1,
+        cpus = j.cpus,
+        common = common_directives(j, "sweep-%A_%a.log"),
+        n = j.shards,
+        spec = j.spec.display(),
+        out = j.out.display(),
+        report = q(&j.out.join("slurm/report.sbatch")),
+    )
+}
+
+/// The report job: `ovi report out` over every shard's records, once the array is done.
+pub fn report_script_text(j: &SlurmJob) -> String {
+    format!(
+        "#!/bin/bash\n\
+#SBATCH --job-name={name}-report\n\
+#SBATCH --ntasks=1\n\
+#SBATCH --cpus-per-task=1\n\
+{common}\
+#SBATCH --kill-on-invalid-dep=yes\n\
+# Generated by `ovi sweep slurm`: aggregates every shard of {out}.\n\
+# Submit after the array: sbatch --dependency=afterok:JOBID {script}\n\
+set -euo pipefail\n\
+exec {bin} report {out_q}\n",
+        name = j.job_name,
+        common = common_directives(j, "report-%j.log"),
+        out = j.out.display(),
+        script = shell_quote(&j.out.join("slurm/report.sbatch").display().to_string()),
+        bin = shell_quote(&j.bin.display().to_string()),
+        out_q = shell_quote(&j.out.display().to_string()),
     )
 }
 
@@ -59,10 +464,257 @@ mod tests {
         assert!(parse_shard("x").is_err());
     }
 
+    /// `sh -c 'printf %s WORD'` prints exactly `s` for `WORD = shell_quote(s)`.
     #[test]
-    fn slurm_script_uses_shards() {
-        let s = slurm_script(Path::new("spec.toml"), Path::new("out"), 8, 2, "01:00:00", "ovi");
-        assert!(s.contains("--array=0-7"));
-        assert!(s.contains("--shard $SLURM_ARRAY_TASK_ID/8"));
+    fn shell_quote_round_trips_through_sh() {
+        for s in [
+            "plain/path-1.0",
+            "",
+            "a b",
+            "it's",
+            "'",
+            "''",
+            "o; touch X",
+            "$HOME",
+            "${x:-y}",
+            "`id`",
+            "$(id)",
+            "a\\b",
+            "\"q\"",
+            "line\nbreak",
+            "*?[]",
+            "~user",
+            "#not a comment",
+            "a&b|c>d<e",
+            "tab\there",
+        ] {
+            let q = shell_quote(s);
+            let o = std::process::Command::new("sh")
+                .arg("-c")
+                .arg(format!("printf %s {q}"))
+                .output()
+                .unwrap();
+            assert!(o.status.success(), "{s:?} → {q}");
+            assert_eq!(String::from_utf8(o.stdout).unwrap(), s, "{s:?} → {q}");
+        }
+        assert_eq!(shell_quote("/a/b_c.toml"), "/a/b_c.toml");
+        assert_eq!(shell_quote("it's"), r"'it'\''s'");
+    }
+
+    #[test]
+    fn sbatch_values_are_double_quoted() {
+        assert_eq!(sbatch_quote("/a b/c"), "\"/a b/c\"");
+        assert_eq!(sbatch_quote("x\"y\\z"), "\"x\\\"y\\\\z\"");
+    }
+
+    #[test]
+    fn time_formats() {
+        for ok in [
+            "90", "90:30", "2:00:00", "02:00:00", "1-12", "1-12:30", "1-12:30:15", "0", "UNLIMITED",
+            "infinite",
+        ] {
+            assert!(check_time(ok).is_ok(), "{ok}");
+        }
+        for bad in [
+            "", "nonsense", "1:2:3:4", "1-", "-1", "1-2-3", "1-1:2:3:4", "1h", " 10", "1:", ":1", "1.5",
+        ] {
+            let e = check_time(bad).unwrap_err().to_string();
+            assert!(e.contains("--time"), "{bad}: {e}");
+        }
+    }
+
+    #[test]
+    fn mem_and_names() {
+        for ok in ["4000", "4G", "500M", "1t"] {
+            assert!(check_mem(ok).is_ok(), "{ok}");
+        }
+        for bad in ["", "G", "4GB", "4 G", "-1", "lots"] {
+            assert!(check_mem(bad).is_err(), "{bad}");
+        }
+        assert!(check_name("--partition", "gpu,cpu").is_ok());
+        for bad in ["", "a b", "a#b", "a\"b", "a\nb"] {
+            assert!(check_name("--partition", bad).is_err(), "{bad:?}");
+        }
+        assert_eq!(job_name("my sweep/ä"), "my_sweep__");
+        assert_eq!(job_name("size-scaling.v2"), "size-scaling.v2");
+    }
+
+    fn job() -> SlurmJob {
+        SlurmJob {
+            bin: "/opt/ovi it's/bin/ovi".into(),
+            out: "/scratch/my results".into(),
+            spec: "/scratch/my results/slurm/spec.toml".into(),
+            experts: vec!["CartPole-v1=/e/cart pole.json".into()],
+            shards: 8,
+            cpus: 4,
+            time: "1-00:00:00".into(),
+            throttle: Some(3),
+            partition: Some("cpu".into()),
+            account: Some("lab".into()),
+            mem: Some("4G".into()),
+            job_name: "grid".into(),
+        }
+    }
+
+    #[test]
+    fn sweep_script_text_is_what_a_slurm_user_writes() {
+        let s = sweep_script_text(&job());
+        for want in [
+            "#!/bin/bash\n",
+            "#SBATCH --job-name=grid\n",
+            "#SBATCH --array=0-7%3\n",
+            "#SBATCH --cpus-per-task=4\n",
+            "#SBATCH --time=1-00:00:00\n",
+            "#SBATCH --chdir=\"/scratch/my results\"\n",
+            "#SBATCH --output=\"/scratch/my results/slurm/logs/sweep-%A_%a.log\"\n",
+            "#SBATCH --partition=cpu\n",
+            "#SBATCH --account=lab\n",
+            "#SBATCH --mem=4G\n",
+            "set -euo pipefail\n",
+            r"exec '/opt/ovi it'\''s/bin/ovi' sweep '/scratch/my results/slurm/spec.toml'",
+            "--out '/scratch/my results'/shard-\"$SLURM_ARRAY_TASK_ID\"",
+            "--shard \"$SLURM_ARRAY_TASK_ID/8\"",
+            "--jobs \"${SLURM_CPUS_PER_TASK:-4}\"",
+            "--expert 'CartPole-v1=/e/cart pole.json'\n",
+        ] {
+            assert!(s.contains(want), "missing {want:?} in\n{s}");
+        }
+        // Every #SBATCH line comes before the first command (sbatch stops reading there).
+        let first_cmd = s.find("set -euo").unwrap();
+        assert!(!s[first_cmd..].contains("#SBATCH"));
+        let mut plain = job();
+        (plain.throttle, plain.partition, plain.account, plain.mem) = (None, None, None, None);
+        let s = sweep_script_text(&plain);
+        assert!(s.contains("#SBATCH --array=0-7\n"));
+        for absent in ["--partition", "--account", "--mem"] {
+            assert!(!s.contains(absent), "{absent}");
+        }
+    }
+
+    #[test]
+    fn report_script_text_reports_the_results_directory() {
+        let s = report_script_text(&job());
+        assert!(s.contains("#SBATCH --job-name=grid-report\n"), "{s}");
+        assert!(s.contains("#SBATCH --output=\"/scratch/my results/slurm/logs/report-%j.log\"\n"));
+        assert!(s.contains("#SBATCH --kill-on-invalid-dep=yes\n"));
+        assert!(s.ends_with("exec '/opt/ovi it'\\''s/bin/ovi' report '/scratch/my results'\n"), "{s}");
+    }
+
+    #[test]
+    fn percent_in_the_results_path_is_escaped_in_log_names() {
+        let mut j = job();
+        j.out = "/r/100%".into();
+        let s = sweep_script_text(&j);
+        assert!(s.contains("#SBATCH --output=\"/r/100%%/slurm/logs/sweep-%A_%a.log\""), "{s}");
+        assert!(s.contains("#SBATCH --chdir=\"/r/100%\""), "{s}");
+    }
+
+    /// The generated array script is valid bash (`bash -n`).
+    #[test]
+    fn scripts_parse_as_bash() {
+        for s in [sweep_script_text(&job()), report_script_text(&job())] {
+            let t = tempfile::NamedTempFile::new().unwrap();
+            std::fs::write(t.path(), &s).unwrap();
+            let o = std::process::Command::new("bash")
+                .arg("-n")
+                .arg(t.path())
+                .output()
+                .unwrap();
+            assert!(o.status.success(), "{}\n{s}", String::from_utf8_lossy(&o.stderr));
+        }
+    }
+
+    const SPEC: &str = "name = \"tiny grid\"\nenvs = [\"CartPole-v1\"]\nalgos = [\"bc\"]\nwidths = [2]\nn_traj = [1, 2]\nseeds = [0, 1]\n";
+
+    fn request(dir: &Path) -> SlurmRequest {
+        let spec = dir.join("spec dir/s.toml");
+        std::fs::create_dir_all(spec.parent().unwrap()).unwrap();
+        std::fs::write(&spec, SPEC).unwrap();
+        SlurmRequest {
+            spec,
+            out: dir.join("out; touch X"),
+            shards: Some(2),
+            cpus: 2,
+            time: "10".into(),
+            bin: None,
+            experts: vec![],
+            throttle: None,
+            partition: None,
+            account: None,
+            mem: None,
+            max_array_size: DEFAULT_MAX_ARRAY_SIZE,
+            job_name: None,
+        }
+    }
+
+    #[test]
+    fn writes_scripts_logs_and_the_spec_copy() {
+        let t = tempfile::tempdir().unwrap();
+        let r = request(t.path());
+        let f = write_slurm(&r).unwrap();
+        let out = std::fs::canonicalize(&r.out).unwrap();
+        assert_eq!(f.planned, 4);
+        assert_eq!(f.job.out, out);
+        assert_eq!(f.job.job_name, "tiny_grid");
+        assert!(f.job.bin.is_absolute());
+        assert!(f.logs.is_dir());
+        assert_eq!(f.sweep_script, out.join("slurm/sweep.sbatch"));
+        assert_eq!(std::fs::read_to_string(out.join("slurm/spec.toml")).unwrap(), SPEC);
+        let s = std::fs::read_to_string(&f.sweep_script).unwrap();
+        assert!(s.contains(&shell_quote(&out.join("slurm/spec.toml").display().to_string())));
+        assert!(std::fs::read_to_string(&f.report_script).unwrap().contains(" report "));
+        let cmds = f.submit_commands();
+        assert!(cmds.starts_with("jid=$(sbatch --parsable '"), "{cmds}");
+        assert!(cmds.contains("sbatch --dependency=afterok:$jid '"), "{cmds}");
+        // Default shards: at most one per planned run.
+        let f = write_slurm(&SlurmRequest { shards: None, ..r }).unwrap();
+        assert_eq!(f.job.shards, 4);
+    }
+
+    #[test]
+    fn relative_expert_paths_in_the_spec_copy_become_absolute() {
+        let t = tempfile::tempdir().unwrap();
+        let text = format!("{SPEC}[experts]\n\"CartPole-v1\" = \"e/cart.json\"\n");
+        let c = spec_copy(&text, t.path(), "s.toml").unwrap();
+        let want = t.path().join("e/cart.json").display().to_string();
+        assert!(c.contains(&want), "{c}");
+        let spec = SweepSpec::from_toml(&c, "copy").unwrap();
+        assert_eq!(spec.experts["CartPole-v1"], PathBuf::from(want));
+        let abs = format!("{SPEC}[experts]\n\"CartPole-v1\" = \"/e/cart.json\"\n");
+        assert_eq!(spec_copy(&abs, t.path(), "s.toml").unwrap(), abs);
+    }
+
+    #[test]
+    fn refuses_bad_arguments_naming_them() {
+        let t = tempfile::tempdir().unwrap();
+        let r = request(t.path());
+        let cases: Vec<(SlurmRequest, &str)> = vec![
+            (SlurmRequest { shards: Some(0), ..r.clone() }, "--shards"),
+            (SlurmRequest { shards: Some(5), ..r.clone() }, "4 runs"),
+            (
+                SlurmRequest {
+                    shards: Some(3),
+                    max_array_size: 2,
+                    ..r.clone()
+                },
+                "--max-array-size",
+            ),
+            (SlurmRequest { cpus: 0, ..r.clone() }, "--cpus"),
+            (SlurmRequest { time: "nonsense".into(), ..r.clone() }, "--time"),
+            (SlurmRequest { throttle: Some(0), ..r.clone() }, "--throttle"),
+            (SlurmRequest { mem: Some("4GB".into()), ..r.clone() }, "--mem"),
+            (SlurmRequest { partition: Some("a b".into()), ..r.clone() }, "--partition"),
+            (SlurmRequest { account: Some("a#b".into()), ..r.clone() }, "--account"),
+            (SlurmRequest { job_name: Some("a\nb".into()), ..r.clone() }, "--job-name"),
+            (SlurmRequest { bin: Some(t.path().join("nope")), ..r.clone() }, "--bin"),
+            (SlurmRequest { experts: vec![t.path().join("nope.json").display().to_string()], ..r.clone() }, "nope.json"),
+            (SlurmRequest { out: t.path().join("a\nb"), ..r.clone() }, "--out"),
+        ];
+        for (req, want) in cases {
+            let e = write_slurm(&req).unwrap_err().to_string();
+            assert!(e.contains(want), "{want}: {e}");
+        }
+        // Nothing was written for a refused request.
+        assert!(!r.out.exists());
     }
 }

@@ -5,10 +5,10 @@
 use crate::expert::{default_expert, load_expert, ExpertAdapter};
 use crate::reference::Reference;
 use crate::sweep::plan::{self, PlannedRun};
+use crate::sweep::progress::Progress;
 use crate::sweep::record::{Record, RecordWriter};
 use crate::sweep::spec::SweepSpec;
 use crate::LabError;
-use indicatif::{ProgressBar, ProgressStyle};
 use ovi_il::{CommonConfig, EnvContext, IlConfig, IlError, RunSpec};
 use rayon::prelude::*;
 use rayon::ThreadPool;
@@ -140,7 +140,7 @@ pub fn run_sweep(specs: &[SweepSpec], out: &Path, opts: &SweepOptions) -> Result
         .map_err(|e| LabError::Invalid(format!("thread pool: {e}")))?;
     let contexts = build_contexts(&pool, &setups, &experts)?;
     let writer = RecordWriter::append(&summary.records_path)?;
-    let pb = progress_bar(opts.progress, pending.len(), specs);
+    let pb = Progress::new(opts.progress, pending.len(), specs.first().map_or("", |s| &s.name));
     let result = run_pending(&pool, &pending, &contexts, &experts, &writer, &pb);
     pb.finish_and_clear();
     result?;
@@ -203,20 +203,6 @@ fn build_contexts(
         .collect()
 }
 
-fn progress_bar(show: bool, len: usize, specs: &[SweepSpec]) -> ProgressBar {
-    if !show {
-        return ProgressBar::hidden();
-    }
-    let pb = ProgressBar::new(len as u64);
-    if let Ok(style) =
-        ProgressStyle::with_template("{prefix} [{bar:40}] {pos}/{len} runs, {elapsed} elapsed, ETA {eta}")
-    {
-        pb.set_style(style);
-    }
-    pb.set_prefix(specs.first().map(|s| s.name.clone()).unwrap_or_default());
-    pb
-}
-
 /// Runs every pending run on the pool, writing each record as soon as it is made.
 fn run_pending(
     pool: &ThreadPool,
@@ -224,7 +210,7 @@ fn run_pending(
     contexts: &BTreeMap<String, EnvContext>,
     experts: &BTreeMap<String, ExpertAdapter>,
     writer: &RecordWriter,
-    pb: &ProgressBar,
+    pb: &Progress,
 ) -> Result<(), LabError> {
     pool.install(|| {
         // One run per rayon job (`with_max_len(1)`): by default rayon runs a chunk of

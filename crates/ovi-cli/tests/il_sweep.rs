@@ -183,7 +183,11 @@ fn slurm_scripts_run_as_tasks_give_the_local_records() {
             .env("SLURM_CPUS_PER_TASK", "1")
             .output()
             .unwrap();
-        assert!(s.status.success(), "task {task}: {}", String::from_utf8_lossy(&s.stderr));
+        assert!(
+            s.status.success(),
+            "task {task}: {}",
+            String::from_utf8_lossy(&s.stderr)
+        );
     }
     let mut got: Vec<String> = ["shard-0", "shard-1"]
         .iter()
@@ -194,7 +198,11 @@ fn slurm_scripts_run_as_tasks_give_the_local_records() {
     sweep(&out.join("slurm/spec.toml"), &local, 2);
     assert_eq!(got, records(&local));
     // Outside an array the script says how to submit it.
-    let s = Command::new("bash").arg(&script).env_remove("SLURM_ARRAY_TASK_ID").output().unwrap();
+    let s = Command::new("bash")
+        .arg(&script)
+        .env_remove("SLURM_ARRAY_TASK_ID")
+        .output()
+        .unwrap();
     assert!(!s.status.success());
     assert!(String::from_utf8_lossy(&s.stderr).contains("sbatch"));
 }

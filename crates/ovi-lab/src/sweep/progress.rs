@@ -25,9 +25,9 @@ impl Progress {
         }
         if std::io::stderr().is_terminal() {
             let pb = ProgressBar::new(len as u64);
-            if let Ok(style) =
-                ProgressStyle::with_template("{prefix} [{bar:40}] {pos}/{len} runs, {elapsed} elapsed, ETA {eta}")
-            {
+            if let Ok(style) = ProgressStyle::with_template(
+                "{prefix} [{bar:40}] {pos}/{len} runs, {elapsed} elapsed, ETA {eta}",
+            ) {
                 pb.set_style(style);
             }
             pb.set_prefix(name.to_string());

@@ -140,7 +140,11 @@ pub fn run_sweep(specs: &[SweepSpec], out: &Path, opts: &SweepOptions) -> Result
         .map_err(|e| LabError::Invalid(format!("thread pool: {e}")))?;
     let contexts = build_contexts(&pool, &setups, &experts)?;
     let writer = RecordWriter::append(&summary.records_path)?;
-    let pb = Progress::new(opts.progress, pending.len(), specs.first().map_or("", |s| &s.name));
+    let pb = Progress::new(
+        opts.progress,
+        pending.len(),
+        specs.first().map_or("", |s| &s.name),
+    );
     let result = run_pending(&pool, &pending, &contexts, &experts, &writer, &pb);
     pb.finish_and_clear();
     result?;

@@ -219,8 +219,7 @@ fn absolute(p: &Path) -> Result<PathBuf, LabError> {
 /// The text of the spec copy the tasks read: the file as written, unless its `[experts]`
 /// names relative paths (relative to the spec's directory), which are made absolute.
 fn spec_copy(text: &str, spec_dir: &Path, origin: &str) -> Result<String, LabError> {
-    let mut table: toml::Table =
-        toml::from_str(text).map_err(|e| invalid(format!("{origin}: {e}")))?;
+    let mut table: toml::Table = toml::from_str(text).map_err(|e| invalid(format!("{origin}: {e}")))?;
     let Some(toml::Value::Table(experts)) = table.get_mut("experts") else {
         return Ok(text.to_string());
     };
@@ -510,13 +509,32 @@ mod tests {
     #[test]
     fn time_formats() {
         for ok in [
-            "90", "90:30", "2:00:00", "02:00:00", "1-12", "1-12:30", "1-12:30:15", "0", "UNLIMITED",
+            "90",
+            "90:30",
+            "2:00:00",
+            "02:00:00",
+            "1-12",
+            "1-12:30",
+            "1-12:30:15",
+            "0",
+            "UNLIMITED",
             "infinite",
         ] {
             assert!(check_time(ok).is_ok(), "{ok}");
         }
         for bad in [
-            "", "nonsense", "1:2:3:4", "1-", "-1", "1-2-3", "1-1:2:3:4", "1h", " 10", "1:", ":1", "1.5",
+            "",
+            "nonsense",
+            "1:2:3:4",
+            "1-",
+            "-1",
+            "1-2-3",
+            "1-1:2:3:4",
+            "1h",
+            " 10",
+            "1:",
+            ":1",
+            "1.5",
         ] {
             let e = check_time(bad).unwrap_err().to_string();
             assert!(e.contains("--time"), "{bad}: {e}");
@@ -597,7 +615,10 @@ mod tests {
         assert!(s.contains("#SBATCH --job-name=grid-report\n"), "{s}");
         assert!(s.contains("#SBATCH --output=\"/scratch/my results/slurm/logs/report-%j.log\"\n"));
         assert!(s.contains("#SBATCH --kill-on-invalid-dep=yes\n"));
-        assert!(s.ends_with("exec '/opt/ovi it'\\''s/bin/ovi' report '/scratch/my results'\n"), "{s}");
+        assert!(
+            s.ends_with("exec '/opt/ovi it'\\''s/bin/ovi' report '/scratch/my results'\n"),
+            "{s}"
+        );
     }
 
     #[test]
@@ -605,7 +626,10 @@ mod tests {
         let mut j = job();
         j.out = "/r/100%".into();
         let s = sweep_script_text(&j);
-        assert!(s.contains("#SBATCH --output=\"/r/100%%/slurm/logs/sweep-%A_%a.log\""), "{s}");
+        assert!(
+            s.contains("#SBATCH --output=\"/r/100%%/slurm/logs/sweep-%A_%a.log\""),
+            "{s}"
+        );
         assert!(s.contains("#SBATCH --chdir=\"/r/100%\""), "{s}");
     }
 
@@ -659,10 +683,15 @@ mod tests {
         assert!(f.job.bin.is_absolute());
         assert!(f.logs.is_dir());
         assert_eq!(f.sweep_script, out.join("slurm/sweep.sbatch"));
-        assert_eq!(std::fs::read_to_string(out.join("slurm/spec.toml")).unwrap(), SPEC);
+        assert_eq!(
+            std::fs::read_to_string(out.join("slurm/spec.toml")).unwrap(),
+            SPEC
+        );
         let s = std::fs::read_to_string(&f.sweep_script).unwrap();
         assert!(s.contains(&shell_quote(&out.join("slurm/spec.toml").display().to_string())));
-        assert!(std::fs::read_to_string(&f.report_script).unwrap().contains(" report "));
+        assert!(std::fs::read_to_string(&f.report_script)
+            .unwrap()
+            .contains(" report "));
         let cmds = f.submit_commands();
         assert!(cmds.starts_with("jid=$(sbatch --parsable '"), "{cmds}");
         assert!(cmds.contains("sbatch --dependency=afterok:$jid '"), "{cmds}");
@@ -689,8 +718,20 @@ mod tests {
         let t = tempfile::tempdir().unwrap();
         let r = request(t.path());
         let cases: Vec<(SlurmRequest, &str)> = vec![
-            (SlurmRequest { shards: Some(0), ..r.clone() }, "--shards"),
-            (SlurmRequest { shards: Some(5), ..r.clone() }, "4 runs"),
+            (
+                SlurmRequest {
+                    shards: Some(0),
+                    ..r.clone()
+                },
+                "--shards",
+            ),
+            (
+                SlurmRequest {
+                    shards: Some(5),
+                    ..r.clone()
+                },
+                "4 runs",
+            ),
             (
                 SlurmRequest {
                     shards: Some(3),
@@ -700,15 +741,69 @@ mod tests {
                 "--max-array-size",
             ),
             (SlurmRequest { cpus: 0, ..r.clone() }, "--cpus"),
-            (SlurmRequest { time: "nonsense".into(), ..r.clone() }, "--time"),
-            (SlurmRequest { throttle: Some(0), ..r.clone() }, "--throttle"),
-            (SlurmRequest { mem: Some("4GB".into()), ..r.clone() }, "--mem"),
-            (SlurmRequest { partition: Some("a b".into()), ..r.clone() }, "--partition"),
-            (SlurmRequest { account: Some("a#b".into()), ..r.clone() }, "--account"),
-            (SlurmRequest { job_name: Some("a\nb".into()), ..r.clone() }, "--job-name"),
-            (SlurmRequest { bin: Some(t.path().join("nope")), ..r.clone() }, "--bin"),
-            (SlurmRequest { experts: vec![t.path().join("nope.json").display().to_string()], ..r.clone() }, "nope.json"),
-            (SlurmRequest { out: t.path().join("a\nb"), ..r.clone() }, "--out"),
+            (
+                SlurmRequest {
+                    time: "nonsense".into(),
+                    ..r.clone()
+                },
+                "--time",
+            ),
+            (
+                SlurmRequest {
+                    throttle: Some(0),
+                    ..r.clone()
+                },
+                "--throttle",
+            ),
+            (
+                SlurmRequest {
+                    mem: Some("4GB".into()),
+                    ..r.clone()
+                },
+                "--mem",
+            ),
+            (
+                SlurmRequest {
+                    partition: Some("a b".into()),
+                    ..r.clone()
+                },
+                "--partition",
+            ),
+            (
+                SlurmRequest {
+                    account: Some("a#b".into()),
+                    ..r.clone()
+                },
+                "--account",
+            ),
+            (
+                SlurmRequest {
+                    job_name: Some("a\nb".into()),
+                    ..r.clone()
+                },
+                "--job-name",
+            ),
+            (
+                SlurmRequest {
+                    bin: Some(t.path().join("nope")),
+                    ..r.clone()
+                },
+                "--bin",
+            ),
+            (
+                SlurmRequest {
+                    experts: vec![t.path().join("nope.json").display().to_string()],
+                    ..r.clone()
+                },
+                "nope.json",
+            ),
+            (
+                SlurmRequest {
+                    out: t.path().join("a\nb"),
+                    ..r.clone()
+                },
+                "--out",
+            ),
         ];
         for (req, want) in cases {
             let e = write_slurm(&req).unwrap_err().to_string();

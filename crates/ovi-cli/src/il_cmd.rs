@@ -75,6 +75,10 @@ pub struct SweepArgs {
     /// slurm: time limit per task.
     #[arg(long, default_value = "02:00:00")]
     time: String,
+    /// Remove the records and manifests already below --out first (e.g. made with other
+    /// settings, which a resume refuses).
+    #[arg(long)]
+    force_new: bool,
 }
 
 #[derive(Args)]
@@ -83,6 +87,10 @@ pub struct ReportArgs {
     /// A reference table in the schema of paper-normalized-returns.csv.
     #[arg(long)]
     compare: Option<PathBuf>,
+    /// Where to write report.md/csv/json, claims.csv and the figures (default: DIR; the
+    /// records are only read, so DIR may be read-only).
+    #[arg(long)]
+    out: Option<PathBuf>,
 }
 
 pub fn run(a: RunArgs) -> Result<()> {
@@ -157,6 +165,7 @@ pub fn sweep(a: SweepArgs) -> Result<()> {
         progress: std::io::stderr().is_terminal(),
         experts: load_experts(&a.expert)?,
         reference: Some(reference()),
+        force_new: a.force_new,
     };
     let t = std::time::Instant::now();
     let s = run_sweep(&[spec], &a.out, &opts)?;
@@ -173,7 +182,7 @@ pub fn sweep(a: SweepArgs) -> Result<()> {
 }
 
 pub fn report(a: ReportArgs) -> Result<()> {
-    let (md, files) = ovi_lab::report::report(&a.dir, a.compare.as_deref())?;
+    let (md, files) = ovi_lab::report::report(&a.dir, a.out.as_deref(), a.compare.as_deref())?;
     print!("{md}");
     for f in files {
         eprintln!("  wrote {}", f.display());
@@ -186,16 +195,27 @@ pub fn is_gym_experiment(name: &str) -> bool {
     PRESETS.contains(&name)
 }
 
-pub fn reproduce(
-    name: &str,
-    seeds: Option<usize>,
-    full: bool,
-    out: Option<PathBuf>,
-    jobs: Option<usize>,
-    experts: &[String],
-) -> Result<()> {
+/// The options of `ovi reproduce size-scaling|gym-grid`.
+pub struct ReproduceOptions {
+    pub seeds: Option<usize>,
+    pub full: bool,
+    pub out: Option<PathBuf>,
+    pub jobs: Option<usize>,
+    pub experts: Vec<String>,
+    pub force_new: bool,
+}
+
+pub fn reproduce(name: &str, o: ReproduceOptions) -> Result<()> {
+    let ReproduceOptions {
+        seeds,
+        full,
+        out,
+        jobs,
+        experts,
+        force_new,
+    } = o;
     let mut specs = preset(name, seeds, full)?;
-    let experts = load_experts(experts)?;
+    let experts = load_experts(&experts)?;
     let reference = reference();
     // Quick runs skip envs without an available expert (with a note); --full insists.
     for note in keep_envs_with_experts(&mut specs, &experts, Some(&reference), full)? {
@@ -208,6 +228,7 @@ pub fn reproduce(
         progress: std::io::stderr().is_terminal(),
         experts,
         reference: Some(reference.clone()),
+        force_new,
     };
     let t = std::time::Instant::now();
     let s = run_sweep(&specs, &out, &opts)?;
@@ -218,7 +239,7 @@ pub fn reproduce(
         t.elapsed().as_secs_f64()
     );
     let compare = reference.normalized_returns();
-    let (md, files) = ovi_lab::report::report(&out, compare.as_deref())?;
+    let (md, files) = ovi_lab::report::report(&out, None, compare.as_deref())?;
     print!("{md}");
     for f in files {
         eprintln!("  wrote {}", f.display());

@@ -71,6 +71,10 @@ struct ReproduceArgs {
     /// size-scaling / gym-grid: expert files (repeatable; ovi expert or SB3 zip).
     #[arg(long)]
     expert: Vec<String>,
+    /// size-scaling / gym-grid: remove the records already in --out first (they were made
+    /// with other settings).
+    #[arg(long)]
+    force_new: bool,
 }
 
 #[derive(Subcommand)]
@@ -148,7 +152,15 @@ fn emit(value: &serde_json::Value, out: Option<&PathBuf>) -> Result<()> {
 
 fn reproduce(a: ReproduceArgs) -> Result<()> {
     if il_cmd::is_gym_experiment(&a.experiment) {
-        return il_cmd::reproduce(&a.experiment, a.seeds, a.full, a.out, a.jobs, &a.expert);
+        let opts = il_cmd::ReproduceOptions {
+            seeds: a.seeds,
+            full: a.full,
+            out: a.out,
+            jobs: a.jobs,
+            experts: a.expert,
+            force_new: a.force_new,
+        };
+        return il_cmd::reproduce(&a.experiment, opts);
     }
     let which: Vec<Synthetic> = if a.experiment == "all" {
         Synthetic::ALL.to_vec()

@@ -347,6 +347,28 @@ impl Expert {
         })
     }
 
+    /// A canonical byte string of everything that decides the expert's actions (kind, env,
+    /// discretization, activation, each network's sizes and parameters, bit for bit) and
+    /// nothing else, e.g. to hash the expert's content. (The file's bytes would not do: its
+    /// header's key order is not fixed.)
+    pub fn content_bytes(&self) -> Vec<u8> {
+        let mut b = format!(
+            "ovi-expert-content-v1\n{}\n{}\n{:?}\n{}\n",
+            self.kind.name(),
+            self.env_id,
+            self.discretize,
+            self.policy.activation().name()
+        )
+        .into_bytes();
+        for net in std::iter::once(&self.policy).chain(&self.value) {
+            b.extend(format!("{:?}\n", net.sizes()).bytes());
+            for p in net.params() {
+                b.extend(p.to_bits().to_le_bytes());
+            }
+        }
+        b
+    }
+
     /// Writes the expert atomically (temporary file + rename).
     pub fn save(&self, path: &Path) -> Result<()> {
         let mut me = self.clone();

@@ -84,11 +84,19 @@ pub fn save(fig: &Figure, stem: &Path) -> Result<(), LabError> {
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
     let tmp_png = png.with_file_name(format!(".{stem_name}.tmp{}.png", std::process::id()));
-    draw(fig, BitMapBackend::new(&tmp_png, (960, 640)).into_drawing_area()).map_err(err(&png))?;
-    std::fs::rename(&tmp_png, &png).map_err(|e| LabError::Io {
-        path: png.display().to_string(),
-        source: e,
-    })?;
+    let drawn = draw(fig, BitMapBackend::new(&tmp_png, (960, 640)).into_drawing_area())
+        .map_err(err(&png))
+        .and_then(|_| {
+            std::fs::rename(&tmp_png, &png).map_err(|e| LabError::Io {
+                path: png.display().to_string(),
+                source: e,
+            })
+        });
+    if drawn.is_err() {
+        // Never leave the temporary image behind (e.g. after ENOSPC).
+        let _ = std::fs::remove_file(&tmp_png);
+    }
+    drawn?;
     let mut text = String::new();
     draw(
         fig,

@@ -89,9 +89,9 @@ mod tests {
     #[test]
     fn presets_cover_the_paper() {
         let s = preset("size-scaling", None, true).unwrap();
-        assert_eq!(s[0].plan().len(), 4 * 4 * 5 * 50);
+        assert_eq!(s[0].grid().len(), 4 * 4 * 5 * 50);
         let g = preset("gym-grid", Some(50), false).unwrap();
-        let total: usize = g.iter().map(|s| s.plan().len()).sum();
+        let total: usize = g.iter().map(|s| s.grid().len()).sum();
         assert_eq!(total, 4 * 5 * 50 * (6 + 6 + 5 + 6));
         assert!(preset("nope", None, false).is_err());
     }

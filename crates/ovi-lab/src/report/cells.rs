@@ -21,9 +21,13 @@ pub struct CellRow {
     pub mean_return: f64,
     pub normalized_mean: f64,
     pub normalized_sem: f64,
+    /// Seeds the sweep's manifest plans for the cell (`None`: no manifest, or a reference).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub planned_seeds: Option<usize>,
 }
 
-const HEADER: &str = "env,algorithm,width,n_trajectories,seeds,mean_return,normalized_mean,normalized_sem";
+const HEADER: &str =
+    "env,algorithm,width,n_trajectories,seeds,mean_return,normalized_mean,normalized_sem,planned_seeds";
 
 fn paper_algo(a: &str) -> String {
     ovi_il::Algo::parse(a)
@@ -54,6 +58,7 @@ pub fn aggregate(records: &[Record]) -> Vec<CellRow> {
                 mean_return: rs.iter().map(|r| r.ret).sum::<f64>() / rs.len() as f64,
                 normalized_mean: m,
                 normalized_sem: s,
+                planned_seeds: None,
             }
         })
         .collect()
@@ -63,7 +68,7 @@ pub fn to_csv(rows: &[CellRow]) -> String {
     let mut s = format!("{HEADER}\n");
     for r in rows {
         s += &format!(
-            "{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{}\n",
             r.env,
             r.algorithm,
             r.width,
@@ -71,7 +76,8 @@ pub fn to_csv(rows: &[CellRow]) -> String {
             r.seeds,
             r.mean_return,
             r.normalized_mean,
-            r.normalized_sem
+            r.normalized_sem,
+            r.planned_seeds.map(|k| k.to_string()).unwrap_or_default()
         );
     }
     s
@@ -128,6 +134,7 @@ pub fn read_csv(path: &Path) -> Result<Vec<CellRow>, LabError> {
             mean_return: num(cr)?,
             normalized_mean: num(cm)?,
             normalized_sem: num(cse)?,
+            planned_seeds: None,
         });
     }
     Ok(rows)

@@ -274,6 +274,7 @@ mod tests {
             mean_return: 0.0,
             normalized_mean: mean,
             normalized_sem: sem,
+            planned_seeds: None,
         }
     }
 

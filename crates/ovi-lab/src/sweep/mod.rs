@@ -3,6 +3,8 @@
 //! serves `ovi run`; [`record`] is the run record and `runs.jsonl`; [`slurm`] is the
 //! cluster side (shards, array script).
 
+pub mod lock;
+pub mod manifest;
 pub mod plan;
 pub mod record;
 pub mod runner;

@@ -1,12 +1,14 @@
-//! What a sweep runs: every run of the specs' grids in a fixed order, the share of one
-//! shard, and what is left once the runs already in `runs.jsonl` are skipped (resume).
+//! What a sweep runs: every run of the specs' grids in a fixed order, grouped by the settings
+//! they share, the share of one shard, and what is left once the runs already recorded are
+//! skipped (resume). Everything a run uses — its config, its env context, the offline
+//! dataset's N_max — comes from the whole plan, never from a shard or the pending runs, so a
+//! record is the same whatever the shard layout or resume history.
 
-use crate::sweep::record::{read_records, Key, Record};
+use crate::sweep::record::{Key, Record};
 use crate::sweep::spec::SweepSpec;
 use crate::LabError;
-use ovi_il::{Algo, IlConfig, RunSpec};
-use std::collections::BTreeSet;
-use std::path::Path;
+use ovi_il::{Algo, CommonConfig, IlConfig, RunSpec};
+use std::collections::{BTreeMap, BTreeSet};
 
 /// One run of a sweep, with its place in the grid.
 #[derive(Clone, Debug, PartialEq)]
@@ -14,10 +16,12 @@ pub struct PlannedRun {
     /// Canonical env id (LunarLander-v2 → v3).
     pub env: String,
     pub spec: RunSpec,
+    /// Index of its settings group in [`Plan::groups`].
+    pub group: usize,
 }
 
 impl PlannedRun {
-    /// The resume key, matching [`Record::key`].
+    /// The run's place in the grid, matching [`Record::key`].
     pub fn key(&self) -> Key {
         (
             self.env.clone(),
@@ -29,18 +33,38 @@ impl PlannedRun {
     }
 }
 
+/// Runs of one env with one config (one spec's env).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Group {
+    pub env: String,
+    pub config: IlConfig,
+    /// Index of the env context it uses in [`Plan::contexts`].
+    pub context: usize,
+}
+
+/// An env context to build: the env, how its offline data is collected, and N_max — the
+/// largest N the whole plan has for this env and `[common]` table.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ContextPlan {
+    pub env: String,
+    pub common: CommonConfig,
+    pub n_max: usize,
+}
+
+/// The whole plan of a set of specs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Plan {
+    pub runs: Vec<PlannedRun>,
+    pub groups: Vec<Group>,
+    pub contexts: Vec<ContextPlan>,
+}
+
 impl SweepSpec {
-    /// Every run of the grid, in a fixed order (env, algo, width, N, seed).
-    pub fn plan(&self) -> Vec<PlannedRun> {
-        let mut algos: Vec<Algo> = Vec::new();
-        for &a in &self.algos {
-            if !algos.contains(&a) {
-                algos.push(a);
-            }
-        }
+    /// Every (env, run) of the grid, in a fixed order (env, algo, width, N, seed).
+    pub fn grid(&self) -> Vec<(String, RunSpec)> {
         let mut runs = Vec::new();
         for env in self.env_ids() {
-            for &algo in &algos {
+            for &algo in &self.algos {
                 for &width in &self.widths {
                     for &n_traj in &self.n_traj {
                         for &seed in &self.seeds {
@@ -50,10 +74,7 @@ impl SweepSpec {
                                 n_traj,
                                 seed,
                             };
-                            runs.push(PlannedRun {
-                                env: env.clone(),
-                                spec,
-                            });
+                            runs.push((env.clone(), spec));
                         }
                     }
                 }
@@ -63,34 +84,96 @@ impl SweepSpec {
     }
 }
 
-/// Every run of `specs` in order, each with its spec's config, keeping only shard `i` of
-/// `n` (runs whose index in the whole plan is ≡ i mod n) when a shard is given.
-pub fn plan(specs: &[SweepSpec], shard: Option<(usize, usize)>) -> Vec<(PlannedRun, IlConfig)> {
-    let all = specs
-        .iter()
-        .flat_map(|s| s.plan().into_iter().map(|p| (p, s.config.clone())));
-    match shard {
-        Some((i, n)) => all
+/// The whole plan of `specs`, in spec order. A run planned twice (the same env, algorithm,
+/// width, N and seed in two specs) is refused: its record would be ambiguous.
+pub fn plan(specs: &[SweepSpec]) -> Result<Plan, LabError> {
+    let mut plan = Plan {
+        runs: Vec::new(),
+        groups: Vec::new(),
+        contexts: Vec::new(),
+    };
+    let mut seen: BTreeMap<Key, &str> = BTreeMap::new();
+    for s in specs {
+        for env in s.env_ids() {
+            let context = context_for(&mut plan.contexts, &env, &s.config.common);
+            plan.groups.push(Group {
+                env,
+                config: s.config.clone(),
+                context,
+            });
+        }
+        for (env, spec) in s.grid() {
+            let group = plan.groups.iter().rposition(|g| g.env == env).unwrap_or_default();
+            let run = PlannedRun { env, spec, group };
+            if let Some(other) = seen.insert(run.key(), &s.name) {
+                return Err(LabError::Invalid(format!(
+                    "{} {} width {} N {} seed {} is planned twice (sweeps {other:?} and {:?})",
+                    run.env, spec.algo, spec.width, spec.n_traj, spec.seed, s.name
+                )));
+            }
+            let c = &mut plan.contexts[plan.groups[group].context];
+            c.n_max = c.n_max.max(spec.n_traj);
+            plan.runs.push(run);
+        }
+    }
+    Ok(plan)
+}
+
+fn context_for(contexts: &mut Vec<ContextPlan>, env: &str, common: &CommonConfig) -> usize {
+    if let Some(i) = contexts.iter().position(|c| c.env == env && &c.common == common) {
+        return i;
+    }
+    contexts.push(ContextPlan {
+        env: env.to_string(),
+        common: common.clone(),
+        n_max: 0,
+    });
+    contexts.len() - 1
+}
+
+impl Plan {
+    /// The runs of shard `i` of `n` (index in the whole plan ≡ i mod n); all without a shard.
+    pub fn shard(&self, shard: Option<(usize, usize)>) -> Vec<&PlannedRun> {
+        self.runs
+            .iter()
             .enumerate()
-            .filter(|(k, _)| k % n == i)
-            .map(|(_, p)| p)
-            .collect(),
-        None => all.collect(),
+            .filter(|(k, _)| shard.is_none_or(|(i, n)| k % n == i))
+            .map(|(_, r)| r)
+            .collect()
+    }
+
+    /// The cells of the whole plan, (env, algo, width, N) → (seeds, group).
+    pub fn cells(&self) -> BTreeMap<(String, Algo, usize, usize), (usize, usize)> {
+        let mut cells = BTreeMap::new();
+        for r in &self.runs {
+            let key = (r.env.clone(), r.spec.algo, r.spec.width, r.spec.n_traj);
+            cells.entry(key).or_insert((0, r.group)).0 += 1;
+        }
+        cells
     }
 }
 
-/// The runs of `plan` not yet recorded in `records` (a torn last line is dropped there, so
-/// that run is redone), and how many were skipped.
-pub fn pending(
-    plan: Vec<(PlannedRun, IlConfig)>,
-    records: &Path,
-) -> Result<(Vec<(PlannedRun, IlConfig)>, usize), LabError> {
-    let done: BTreeSet<Key> = read_records(records)?.iter().map(Record::key).collect();
-    let planned = plan.len();
-    let pending: Vec<_> = plan
-        .into_iter()
-        .filter(|(p, _)| !done.contains(&p.key()))
-        .collect();
-    let skipped = planned - pending.len();
-    Ok((pending, skipped))
+/// Which of `runs` are already recorded: a record with the run's key and its group's
+/// settings hash (`hashes[group]`). A record with the key but another settings hash is a
+/// conflict: the runs it names are returned as `(run, the record's hash)`.
+pub fn split_done<'a>(
+    runs: Vec<&'a PlannedRun>,
+    records: &[Record],
+    hashes: &[String],
+) -> (Vec<&'a PlannedRun>, usize, Vec<(&'a PlannedRun, String)>) {
+    let by_key: BTreeMap<Key, BTreeSet<&str>> = records.iter().fold(BTreeMap::new(), |mut m, r| {
+        m.entry(r.key())
+            .or_insert_with(BTreeSet::new)
+            .insert(r.settings.as_str());
+        m
+    });
+    let (mut pending, mut done, mut conflicts) = (Vec::new(), 0, Vec::new());
+    for run in runs {
+        match by_key.get(&run.key()) {
+            Some(h) if h.contains(hashes[run.group].as_str()) => done += 1,
+            Some(h) => conflicts.push((run, h.iter().next().copied().unwrap_or("").to_string())),
+            None => pending.push(run),
+        }
+    }
+    (pending, done, conflicts)
 }

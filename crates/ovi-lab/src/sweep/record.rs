@@ -1,6 +1,7 @@
 //! The run record — one JSON line of `runs.jsonl`, the same for `ovi run` and sweeps — and
-//! the file it lives in: appended one flushed line at a time, read back dropping a torn last
-//! line (a killed sweep), and collected from every `runs.jsonl` below a directory (shards).
+//! the file it lives in: appended one flushed line at a time, read back skipping a torn last
+//! line (a killed sweep; only the writer of a file repairs it, when it resumes), and
+//! collected from every `runs.jsonl` below a directory (shards).
 
 use crate::LabError;
 use ovi_il::{EnvContext, RunOutcome, RunSpec};
@@ -20,6 +21,10 @@ pub struct Record {
     pub width: usize,
     pub n_traj: usize,
     pub seed: u64,
+    /// Hash of the settings the run was made with ([`crate::sweep::manifest::Settings`]);
+    /// empty in records of older ovi versions.
+    #[serde(default)]
+    pub settings: String,
     #[serde(rename = "return")]
     pub ret: f64,
     pub normalized: f64,
@@ -44,13 +49,21 @@ pub type Key = (String, String, usize, usize, u64);
 impl Record {
     /// The record of one finished run of `spec` on `env` (wall time of the run itself,
     /// not of building the env's context, which sweeps share between runs).
-    pub fn from_outcome(env: &str, spec: &RunSpec, ctx: &EnvContext, o: RunOutcome, wall_s: f64) -> Record {
+    pub fn from_outcome(
+        env: &str,
+        settings: &str,
+        spec: &RunSpec,
+        ctx: &EnvContext,
+        o: RunOutcome,
+        wall_s: f64,
+    ) -> Record {
         Record {
             env: env.to_string(),
             algo: spec.algo.name().to_string(),
             width: spec.width,
             n_traj: spec.n_traj,
             seed: spec.seed,
+            settings: settings.to_string(),
             ret: o.ret,
             normalized: o.normalized,
             expert_return: ctx.expert_return,
@@ -82,16 +95,25 @@ fn io_error(path: &Path) -> impl Fn(std::io::Error) -> LabError + '_ {
     }
 }
 
-/// Reads `runs.jsonl`, dropping (and truncating away) a torn last line: one without its
-/// newline or that does not parse. A bad line elsewhere is an error naming its number.
-pub fn read_records(path: &Path) -> Result<Vec<Record>, LabError> {
+/// The records of one `runs.jsonl`, and the line number of a torn last line (one without its
+/// newline or that does not parse: a killed writer), which is skipped.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RecordFile {
+    pub records: Vec<Record>,
+    /// `(line number, byte offset where it starts)` of a torn last line.
+    pub torn: Option<(usize, usize)>,
+}
+
+/// Reads `runs.jsonl` without modifying it. A bad line other than the last is an error
+/// naming its number; a missing file has no records.
+pub fn read_records(path: &Path) -> Result<RecordFile, LabError> {
     let io = io_error(path);
     let text = match std::fs::read(path) {
         Ok(t) => t,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(RecordFile::default()),
         Err(e) => return Err(io(e)),
     };
-    let mut records = Vec::new();
+    let mut file = RecordFile::default();
     let mut pos = 0usize;
     let mut lineno = 0usize;
     while pos < text.len() {
@@ -104,14 +126,11 @@ pub fn read_records(path: &Path) -> Result<Vec<Record>, LabError> {
         let last = end.is_none_or(|e| e + 1 == text.len());
         match (parsed, end) {
             (Some(r), Some(e)) => {
-                records.push(r);
+                file.records.push(r);
                 pos = e + 1;
             }
             _ if last => {
-                // Torn last line (killed mid-write): drop it so that run is redone.
-                let f = std::fs::OpenOptions::new().write(true).open(path).map_err(&io)?;
-                f.set_len(pos as u64).map_err(&io)?;
-                eprintln!("{}: dropped a torn last line (line {lineno})", path.display());
+                file.torn = Some((lineno, pos));
                 break;
             }
             _ => {
@@ -122,7 +141,7 @@ pub fn read_records(path: &Path) -> Result<Vec<Record>, LabError> {
             }
         }
     }
-    Ok(records)
+    Ok(file)
 }
 
 fn find_runs(dir: &Path, out: &mut Vec<PathBuf>) -> Result<(), LabError> {
@@ -139,17 +158,33 @@ fn find_runs(dir: &Path, out: &mut Vec<PathBuf>) -> Result<(), LabError> {
     Ok(())
 }
 
-/// Every record below `dir`, one per key (a duplicate from overlapping shards is ignored).
-pub fn load_records(dir: &Path) -> Result<Vec<Record>, LabError> {
+/// Every `runs.jsonl` at or below `dir` (sorted by path).
+pub fn record_files(dir: &Path) -> Result<Vec<PathBuf>, LabError> {
     let mut files = Vec::new();
-    find_runs(dir, &mut files)?;
-    let mut by_key: BTreeMap<Key, Record> = BTreeMap::new();
-    for f in files {
-        for r in read_records(&f)? {
-            by_key.entry(r.key()).or_insert(r);
+    if dir.is_dir() {
+        find_runs(dir, &mut files)?;
+    }
+    Ok(files)
+}
+
+/// Every record below `dir`, one per (settings, key) — a duplicate from overlapping shards or
+/// a repeated run is the same run — with a note for each torn last line skipped.
+pub fn load_records(dir: &Path) -> Result<(Vec<Record>, Vec<String>), LabError> {
+    let mut by_key: BTreeMap<(String, Key), Record> = BTreeMap::new();
+    let mut notes = Vec::new();
+    for f in record_files(dir)? {
+        let file = read_records(&f)?;
+        if let Some((line, _)) = file.torn {
+            notes.push(format!(
+                "{}: line {line} is incomplete (a run still being written, or killed); skipped",
+                f.display()
+            ));
+        }
+        for r in file.records {
+            by_key.entry((r.settings.clone(), r.key())).or_insert(r);
         }
     }
-    Ok(by_key.into_values().collect())
+    Ok((by_key.into_values().collect(), notes))
 }
 
 /// `runs.jsonl` opened for appending, shared by the runs of a sweep.
@@ -159,7 +194,18 @@ pub struct RecordWriter {
 }
 
 impl RecordWriter {
+    /// Opens `path` for appending, first cutting off a torn last line that a killed writer
+    /// of this same file left (the caller holds the directory's lock, so no one else is
+    /// writing it).
     pub fn append(path: &Path) -> Result<RecordWriter, LabError> {
+        if let Some((line, offset)) = read_records(path)?.torn {
+            let f = std::fs::OpenOptions::new()
+                .write(true)
+                .open(path)
+                .map_err(io_error(path))?;
+            f.set_len(offset as u64).map_err(io_error(path))?;
+            eprintln!("{}: dropped a torn last line (line {line})", path.display());
+        }
         let file = std::fs::OpenOptions::new()
             .create(true)
             .append(true)
@@ -194,6 +240,7 @@ mod tests {
             width: 4,
             n_traj: 1,
             seed,
+            settings: "0123456789abcdef".into(),
             ret: 10.0,
             normalized: 0.1,
             expert_return: 500.0,
@@ -208,7 +255,7 @@ mod tests {
     }
 
     #[test]
-    fn torn_last_line_is_dropped_and_truncated() {
+    fn a_torn_last_line_is_skipped_by_readers_and_cut_only_by_the_writer() {
         let t = tempfile::tempdir().unwrap();
         let p = t.path().join("runs.jsonl");
         let good: String = [rec(0), rec(1)]
@@ -216,12 +263,24 @@ mod tests {
             .map(|r| serde_json::to_string(r).unwrap() + "\n")
             .collect();
         let torn = serde_json::to_string(&rec(2)).unwrap();
-        std::fs::write(&p, format!("{good}{}", &torn[..torn.len() / 2])).unwrap();
-        let rs = read_records(&p).unwrap();
-        assert_eq!(rs, vec![rec(0), rec(1)]);
-        assert_eq!(std::fs::read_to_string(&p).unwrap(), good);
-        // A clean file reads back unchanged.
-        assert_eq!(read_records(&p).unwrap().len(), 2);
+        let text = format!("{good}{}", &torn[..torn.len() / 2]);
+        std::fs::write(&p, &text).unwrap();
+        let f = read_records(&p).unwrap();
+        assert_eq!(f.records, vec![rec(0), rec(1)]);
+        assert_eq!(f.torn, Some((3, good.len())));
+        // Readers leave the file as it is.
+        assert_eq!(std::fs::read_to_string(&p).unwrap(), text);
+        let (all, notes) = load_records(t.path()).unwrap();
+        assert_eq!(all.len(), 2);
+        assert!(notes[0].contains("line 3"), "{notes:?}");
+        // A complete last line without its newline is torn too (the newline ends a write).
+        std::fs::write(&p, format!("{good}{torn}")).unwrap();
+        assert_eq!(read_records(&p).unwrap().torn, Some((3, good.len())));
+        // The writer repairs its own file when it resumes.
+        let w = RecordWriter::append(&p).unwrap();
+        w.write(&rec(2)).unwrap();
+        let f = read_records(&p).unwrap();
+        assert_eq!((f.records.len(), f.torn), (3, None));
     }
 
     #[test]
@@ -241,6 +300,6 @@ mod tests {
         let w = RecordWriter::append(&p).unwrap();
         w.write(&rec(0)).unwrap();
         w.write(&rec(1)).unwrap();
-        assert_eq!(load_records(t.path()).unwrap(), vec![rec(0), rec(1)]);
+        assert_eq!(load_records(t.path()).unwrap().0, vec![rec(0), rec(1)]);
     }
 }

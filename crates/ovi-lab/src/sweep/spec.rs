@@ -124,6 +124,12 @@ impl SweepSpec {
                 return Err(bad("envs", format!("unknown environment {e:?} (known: {known})")));
             }
         }
+        let envs: Vec<String> = self.envs.iter().map(|e| canonical(e)).collect();
+        no_duplicates("envs", &envs)?;
+        no_duplicates("algos", &self.algos)?;
+        no_duplicates("widths", &self.widths)?;
+        no_duplicates("n_traj", &self.n_traj)?;
+        no_duplicates("seeds", &self.seeds)?;
         if let Some(w) = self.widths.iter().find(|&&w| w == 0) {
             return Err(bad("widths", format!("width {w} must be ≥ 1")));
         }
@@ -158,6 +164,20 @@ impl SweepSpec {
     }
 }
 
+fn canonical(env: &str) -> String {
+    env_defaults(env).map_or_else(|| env.to_string(), |d| d.id.to_string())
+}
+
+/// Spec lists are sets: a repeated value would plan the same runs twice.
+fn no_duplicates<T: PartialEq + std::fmt::Display>(field: &str, values: &[T]) -> Result<(), LabError> {
+    for (i, v) in values.iter().enumerate() {
+        if values[..i].contains(v) {
+            return Err(bad(field, format!("{v} is listed twice (lists are sets)")));
+        }
+    }
+    Ok(())
+}
+
 /// Reads a run's config file (`ovi run --config`): the TOML tables of [`IlConfig`]
 /// (unknown keys refused), checked by [`IlConfig::validate`]; errors name the file.
 pub fn read_config(path: &Path) -> Result<IlConfig, LabError> {
@@ -182,7 +202,7 @@ mod tests {
         assert_eq!(s.config.ovi.policy_step, ovi_il::PolicyStep::MirrorAscent);
         assert_eq!(s.config.ovi.q_steps, 10);
         assert_eq!(s.algos, vec![Algo::Ovi, Algo::Bc]);
-        assert_eq!(s.plan().len(), 2 * 2 * 2);
+        assert_eq!(s.grid().len(), 2 * 2 * 2);
     }
 
     #[test]
@@ -199,6 +219,12 @@ mod tests {
             (format!("{BASE}extra = true\n"), "extra"),
             (format!("{BASE}[ovi]\nq_lr = -1.0\n"), "ovi.q_lr"),
             (format!("{BASE}[ovi]\nq_lr = \"fast\"\n"), "in `ovi.q_lr`"),
+            (BASE.replace("seeds = [0, 1]", "seeds = [0, 0]"), "seeds"),
+            (BASE.replace("[\"ovi\", \"bc\"]", "[\"ovi\", \"OVI\"]"), "algos"),
+            (
+                BASE.replace("[\"CartPole-v1\"]", "[\"LunarLander-v3\", \"LunarLander-v2\"]"),
+                "envs",
+            ),
         ] {
             let e = SweepSpec::from_toml(&text, "t.toml").unwrap_err().to_string();
             assert!(e.contains(field), "{field}: {e}");

@@ -1,0 +1,168 @@
+//! Where a report's records came from: the manifests below the results directory (settings,
+//! experts, ovi version and commit, the whole plan's cells) — for the header of `report.md`
+//! and the completeness check (cells with fewer seeds than planned are listed and marked).
+
+use crate::report::cells::CellRow;
+use crate::sweep::manifest::{self, Manifest, PlannedCell};
+use crate::sweep::record::Record;
+use crate::LabError;
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+
+/// The manifests of a results directory and what they say about its records.
+pub struct Provenance {
+    manifests: Vec<(PathBuf, Manifest)>,
+    /// Planned seeds per (env, paper algorithm, width, N), from every manifest.
+    planned: BTreeMap<(String, String, usize, usize), usize>,
+    /// Settings hashes of the records that no manifest explains.
+    unexplained: BTreeSet<String>,
+}
+
+fn paper_algo(a: &str) -> String {
+    ovi_il::Algo::parse(a).map_or_else(|| a.to_string(), |a| a.paper_name().to_string())
+}
+
+impl Provenance {
+    pub fn read(dir: &Path, records: &[Record]) -> Result<Provenance, LabError> {
+        let manifests = manifest::read_all(dir)?;
+        let mut planned = BTreeMap::new();
+        for (_, m) in &manifests {
+            for PlannedCell {
+                env,
+                algo,
+                width,
+                n_traj,
+                seeds,
+                ..
+            } in &m.cells
+            {
+                let key = (env.clone(), paper_algo(algo), *width, *n_traj);
+                let k = planned.entry(key).or_insert(0);
+                *k = (*k).max(*seeds);
+            }
+        }
+        let known: BTreeSet<&String> = manifests.iter().flat_map(|(_, m)| m.settings.keys()).collect();
+        let unexplained = records
+            .iter()
+            .map(|r| r.settings.clone())
+            .filter(|h| !known.contains(h))
+            .collect();
+        Ok(Provenance {
+            manifests,
+            planned,
+            unexplained,
+        })
+    }
+
+    /// Sets each row's planned seed count (when a manifest plans its cell).
+    pub fn mark_planned(&self, rows: &mut [CellRow]) {
+        for r in rows {
+            let key = (r.env.clone(), r.algorithm.clone(), r.width, r.n_trajectories);
+            r.planned_seeds = self.planned.get(&key).copied();
+        }
+    }
+
+    /// The cells with fewer seeds than planned (planned cells without any record included).
+    fn short_cells(&self, rows: &[CellRow]) -> Vec<String> {
+        let found: BTreeMap<_, usize> = rows
+            .iter()
+            .map(|r| {
+                (
+                    (r.env.clone(), r.algorithm.clone(), r.width, r.n_trajectories),
+                    r.seeds,
+                )
+            })
+            .collect();
+        self.planned
+            .iter()
+            .filter_map(|(key, &want)| {
+                let have = found.get(key).copied().unwrap_or(0);
+                (have < want).then(|| {
+                    format!(
+                        "{} {} width {} N {}: {have} of {want} seeds",
+                        key.0, key.1, key.2, key.3
+                    )
+                })
+            })
+            .collect()
+    }
+
+    /// The header of `report.md`: settings, experts, versions, dates, completeness.
+    pub fn markdown(&self, notes: &[String]) -> String {
+        let mut s = String::from("# Report\n\n");
+        s += &format!(
+            "Made by ovi {} (commit {}) on {}.\n\n",
+            env!("CARGO_PKG_VERSION"),
+            env!("OVI_GIT_COMMIT"),
+            manifest::utc_now()
+        );
+        if self.manifests.is_empty() {
+            s += "No `manifest.json` below this directory (records of an older ovi, or `ovi run` output): settings and completeness are not checked.\n\n";
+        }
+        let mut seen = BTreeSet::new();
+        for (dir, m) in &self.manifests {
+            s += &format!(
+                "- `{}`: sweep {} by ovi {} (commit {}), started {}; plan of {} runs{}\n",
+                dir.display(),
+                m.names.join(", "),
+                m.ovi_version,
+                m.git_commit,
+                m.created,
+                m.plan_size,
+                m.shard
+                    .map(|(i, n)| format!(", shard {i} of {n}"))
+                    .unwrap_or_default()
+            );
+            for (hash, st) in &m.settings {
+                if seen.insert(hash.clone()) {
+                    s += &format!(
+                        "  - settings `{hash}`: {}, N_max {}, expert {} (sha256 {}…, return {})\n",
+                        st.env,
+                        st.n_max,
+                        st.expert_source,
+                        &st.expert_sha256[..st.expert_sha256.len().min(12)],
+                        st.expert_return
+                            .map_or("not measured".into(), |r| format!("{r:.2}"))
+                    );
+                }
+            }
+        }
+        if !self.unexplained.is_empty() {
+            s += &format!(
+                "\nRecords with settings no manifest here describes: {}.\n",
+                self.unexplained
+                    .iter()
+                    .map(|h| format!("`{h}`"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+        }
+        for n in notes {
+            s += &format!("\nNote: {n}\n");
+        }
+        s + "\n"
+    }
+
+    /// The completeness section (after the table): which cells are short of their plan.
+    pub fn completeness(&self, rows: &[CellRow]) -> String {
+        if self.planned.is_empty() {
+            return String::new();
+        }
+        let short = self.short_cells(rows);
+        if short.is_empty() {
+            return format!(
+                "\nComplete: every one of the {} planned cells has all its seeds.\n",
+                self.planned.len()
+            );
+        }
+        let mut s = format!(
+            "\n**Incomplete**: {} of {} planned cells have fewer seeds than planned (the `planned_seeds` column of report.csv):\n\n",
+            short.len(),
+            self.planned.len()
+        );
+        for c in short {
+            s += &format!("- {c}\n");
+        }
+        s
+    }
+}

@@ -16,61 +16,7 @@ struct RawBody {
     _private: [u8; 0],
 }
 
-/// The flags Gymnasium's `ContactDetector` keeps, as the C++ listener updates them.
-#[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub(crate) struct ContactFlags {
-    pub game_over: u8,
-    pub legs: [u8; 2],
-}
-
-/// A body's position, angle, velocities and awake flag, as Box2D stores them (`f32`).
-#[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub(crate) struct BodyState {
-    pub x: f32,
-    pub y: f32,
-    pub angle: f32,
-    pub vx: f32,
-    pub vy: f32,
-    pub omega: f32,
-    pub awake: u8,
-}
-
-/// Body tags understood by the contact listener (`OVI_TAG_*` in the C++ file).
-pub(crate) const TAG_MOON: isize = 1;
-pub(crate) const TAG_LANDER: isize = 2;
-pub(crate) const TAG_LEG0: isize = 3;
-pub(crate) const TAG_LEG1: isize = 4;
-
-/// Fixture collision filter: `categoryBits` and `maskBits`.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct Filter {
-    pub category: u16,
-    pub mask: u16,
-}
-
-/// Material of a fixture.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct Material {
-    pub density: f32,
-    pub friction: f32,
-    pub restitution: f32,
-}
-
-/// A revolute joint definition (Box2D's `b2RevoluteJointDef` fields LunarLander sets).
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct Revolute {
-    pub local_anchor_a: (f32, f32),
-    pub local_anchor_b: (f32, f32),
-    pub reference_angle: f32,
-    pub enable_motor: bool,
-    pub enable_limit: bool,
-    pub max_motor_torque: f32,
-    pub motor_speed: f32,
-    pub lower_angle: f32,
-    pub upper_angle: f32,
-}
+use crate::physics::{BodyState, ContactFlags, Filter, Material, PhysicsWorld, Revolute};
 
 extern "C" {
     fn ovi_world_new(gx: f32, gy: f32) -> *mut RawWorld;
@@ -123,7 +69,7 @@ extern "C" {
 
 /// A body of one [`World`]; only that world's methods accept it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) struct Body(NonNull<RawBody>);
+struct Body(NonNull<RawBody>);
 
 // SAFETY: a Body is only dereferenced inside its World's methods, which need that World
 // borrowed; sending the handle without the world gives no access to anything.
@@ -132,6 +78,8 @@ unsafe impl Send for Body {}
 /// An owned Box2D world with Gymnasium's contact listener attached.
 pub(crate) struct World {
     ptr: NonNull<RawWorld>,
+    /// The bodies by creation index (the [`PhysicsWorld`] handles).
+    bodies: Vec<Body>,
 }
 
 // SAFETY: the world and its bodies are reachable only through this owner (Body handles
@@ -141,28 +89,23 @@ pub(crate) struct World {
 unsafe impl Send for World {}
 
 impl World {
-    pub fn new(gx: f32, gy: f32) -> Self {
+    pub(crate) fn new(gx: f32, gy: f32) -> Self {
         // SAFETY: plain constructor; `new` in C++ aborts rather than returning null.
         let ptr = unsafe { ovi_world_new(gx, gy) };
         World {
             ptr: NonNull::new(ptr).expect("Box2D world allocation failed"),
+            bodies: Vec::new(),
         }
-    }
-
-    pub fn create_body(&mut self, dynamic: bool, pos: (f32, f32), angle: f32, tag: isize) -> Body {
-        // SAFETY: `self.ptr` is a live world; the world is not stepping (we hold &mut).
-        let b = unsafe { ovi_body_new(self.ptr.as_ptr(), dynamic as i32, pos.0, pos.1, angle, tag) };
-        Body(NonNull::new(b).expect("Box2D body allocation failed"))
     }
 
     /// An edge fixture with default restitution and filter (what pybox2d's
     /// `CreateEdgeFixture` and `shapes=edgeShape(...)` produce).
-    pub fn add_edge(&mut self, body: Body, p1: (f32, f32), p2: (f32, f32), density: f32, friction: f32) {
+    fn add_edge(&mut self, body: Body, p1: (f32, f32), p2: (f32, f32), density: f32, friction: f32) {
         // SAFETY: `body` belongs to this live world (bodies are never destroyed early).
         unsafe { ovi_body_add_edge(body.0.as_ptr(), p1.0, p1.1, p2.0, p2.1, density, friction) }
     }
 
-    pub fn add_polygon(&mut self, body: Body, verts: &[(f32, f32)], m: Material, f: Filter) {
+    fn add_polygon(&mut self, body: Body, verts: &[(f32, f32)], m: Material, f: Filter) {
         let xy: Vec<f32> = verts.iter().flat_map(|&(x, y)| [x, y]).collect();
         // SAFETY: `xy` holds verts.len() pairs and outlives the call; `body` is live.
         unsafe {
@@ -179,7 +122,7 @@ impl World {
         }
     }
 
-    pub fn add_box(&mut self, body: Body, hw: f32, hh: f32, m: Material, f: Filter) {
+    fn add_box(&mut self, body: Body, hw: f32, hh: f32, m: Material, f: Filter) {
         // SAFETY: `body` is a live body of this world.
         unsafe {
             ovi_body_add_box(
@@ -195,7 +138,7 @@ impl World {
         }
     }
 
-    pub fn create_revolute(&mut self, a: Body, b: Body, j: &Revolute) {
+    fn create_revolute(&mut self, a: Body, b: Body, j: &Revolute) {
         // SAFETY: both bodies are live bodies of this world.
         unsafe {
             ovi_revolute_new(
@@ -217,12 +160,12 @@ impl World {
         }
     }
 
-    pub fn apply_force_to_center(&mut self, body: Body, force: (f32, f32), wake: bool) {
+    fn apply_force_to_center(&mut self, body: Body, force: (f32, f32), wake: bool) {
         // SAFETY: `body` is a live body of this world.
         unsafe { ovi_body_apply_force_to_center(body.0.as_ptr(), force.0, force.1, wake as i32) }
     }
 
-    pub fn apply_linear_impulse(&mut self, body: Body, impulse: (f32, f32), point: (f32, f32), wake: bool) {
+    fn apply_linear_impulse(&mut self, body: Body, impulse: (f32, f32), point: (f32, f32), wake: bool) {
         // SAFETY: `body` is a live body of this world.
         unsafe {
             ovi_body_apply_linear_impulse(
@@ -236,21 +179,58 @@ impl World {
         }
     }
 
-    pub fn step(&mut self, dt: f32, velocity_iterations: i32, position_iterations: i32) {
+    fn step(&mut self, dt: f32, velocity_iterations: i32, position_iterations: i32) {
         // SAFETY: live world; the contact listener only writes flags inside the world.
         unsafe { ovi_world_step(self.ptr.as_ptr(), dt, velocity_iterations, position_iterations) }
     }
 
-    pub fn contacts(&self) -> ContactFlags {
+    fn contacts(&self) -> ContactFlags {
         // SAFETY: live world.
         unsafe { ovi_world_contacts(self.ptr.as_ptr()) }
     }
 
-    pub fn state(&self, body: Body) -> BodyState {
+    fn state(&self, body: Body) -> BodyState {
         let mut s = BodyState::default();
         // SAFETY: `body` is a live body of this world; `s` is a valid out pointer.
         unsafe { ovi_body_state(body.0.as_ptr(), &mut s) };
         s
+    }
+}
+
+impl PhysicsWorld for World {
+    fn create_body(&mut self, dynamic: bool, pos: (f32, f32), angle: f32, tag: isize) -> usize {
+        // SAFETY: `self.ptr` is a live world; the world is not stepping (we hold &mut).
+        let b = unsafe { ovi_body_new(self.ptr.as_ptr(), dynamic as i32, pos.0, pos.1, angle, tag) };
+        self.bodies
+            .push(Body(NonNull::new(b).expect("Box2D body allocation failed")));
+        self.bodies.len() - 1
+    }
+    fn add_edge(&mut self, body: usize, p1: (f32, f32), p2: (f32, f32), density: f32, friction: f32) {
+        World::add_edge(self, self.bodies[body], p1, p2, density, friction)
+    }
+    fn add_polygon(&mut self, body: usize, verts: &[(f32, f32)], m: Material, f: Filter) {
+        World::add_polygon(self, self.bodies[body], verts, m, f)
+    }
+    fn add_box(&mut self, body: usize, hw: f32, hh: f32, m: Material, f: Filter) {
+        World::add_box(self, self.bodies[body], hw, hh, m, f)
+    }
+    fn create_revolute(&mut self, a: usize, b: usize, j: &Revolute) {
+        World::create_revolute(self, self.bodies[a], self.bodies[b], j)
+    }
+    fn apply_force_to_center(&mut self, body: usize, force: (f32, f32), wake: bool) {
+        World::apply_force_to_center(self, self.bodies[body], force, wake)
+    }
+    fn apply_linear_impulse(&mut self, body: usize, impulse: (f32, f32), point: (f32, f32), wake: bool) {
+        World::apply_linear_impulse(self, self.bodies[body], impulse, point, wake)
+    }
+    fn step(&mut self, dt: f32, velocity_iterations: i32, position_iterations: i32) {
+        World::step(self, dt, velocity_iterations, position_iterations)
+    }
+    fn contacts(&self) -> ContactFlags {
+        World::contacts(self)
+    }
+    fn state(&self, body: usize) -> BodyState {
+        World::state(self, self.bodies[body])
     }
 }
 

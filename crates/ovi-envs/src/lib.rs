@@ -37,9 +37,12 @@ pub mod acrobot;
 mod box2d;
 pub mod cartpole;
 pub mod commands;
+#[cfg(test)]
+mod lunar_diff_tests;
 pub mod lunar_lander;
 pub mod mountain_car;
 pub mod pendulum;
+mod physics;
 pub mod registry;
 pub mod seeding;
 pub mod vec_env;

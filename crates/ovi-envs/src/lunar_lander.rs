@@ -13,7 +13,9 @@
 //! Gymnasium episodes with `render_mode="rgb_array"`, which creates particles, gave the
 //! same observations and rewards bit for bit as with `render_mode=None`).
 
-use crate::box2d::{Body, Filter, Material, Revolute, World, TAG_LANDER, TAG_LEG0, TAG_LEG1, TAG_MOON};
+use crate::physics::{
+    Body, Filter, Material, PhysicsWorld, Revolute, RustWorld, TAG_LANDER, TAG_LEG0, TAG_LEG1, TAG_MOON,
+};
 use crate::seeding::NpRandom;
 use crate::{Action, Env, EnvError, Space, Step};
 
@@ -46,8 +48,21 @@ const GRAVITY: f64 = -10.0;
 /// One episode's Box2D world. A fresh one is built on every reset, as Gymnasium v3 does
 /// (reusing a world leaks broad-phase and contact ordering between episodes).
 struct Sim {
-    world: World,
+    world: Box<dyn PhysicsWorld>,
     lander: Body,
+    /// Moon, lander, legs.
+    #[cfg_attr(not(test), allow(dead_code))]
+    bodies: Vec<Body>,
+}
+
+/// Which physics engine steps the world.
+#[cfg_attr(not(test), allow(dead_code))]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Backend {
+    /// The vendored Box2D 2.3.1 C++ (`box2d/`).
+    Cpp,
+    /// The Rust port in `physics/`.
+    Rust,
 }
 
 /// Terrain and helipad geometry of the current episode (Gymnasium's `helipad_*`).
@@ -63,6 +78,7 @@ pub struct Helipad {
 /// Observation: 8 × `f32` (x, y, vx, vy, angle, angular velocity, leg contacts);
 /// actions `Discrete(4)`: 0 noop, 1 left engine, 2 main engine, 3 right engine.
 pub struct LunarLander {
+    backend: Backend,
     rng: Option<NpRandom>,
     sim: Option<Sim>,
     helipad: Helipad,
@@ -79,7 +95,12 @@ impl Default for LunarLander {
 
 impl LunarLander {
     pub fn new() -> Self {
+        Self::with_backend(Backend::Cpp)
+    }
+
+    pub(crate) fn with_backend(backend: Backend) -> Self {
         LunarLander {
+            backend,
             rng: None,
             sim: None,
             helipad: Helipad {
@@ -98,6 +119,13 @@ impl LunarLander {
         self.helipad
     }
 
+    /// Every body's state (moon, lander, legs), for the differential test.
+    #[cfg(test)]
+    pub(crate) fn body_states(&self) -> Vec<crate::physics::BodyState> {
+        let sim = self.sim.as_ref().expect("reset first");
+        sim.bodies.iter().map(|&b| sim.world.state(b)).collect()
+    }
+
     /// Terrain heights `smooth_y` at the 11 chunk boundaries of the current episode.
     pub fn terrain(&self) -> [f64; CHUNKS] {
         self.terrain_y
@@ -105,7 +133,10 @@ impl LunarLander {
 
     fn build_world(&mut self) -> Sim {
         let rng = self.rng.as_mut().expect("rng is set before build_world");
-        let mut world = World::new(0.0, GRAVITY as f32);
+        let mut world: Box<dyn PhysicsWorld> = match self.backend {
+            Backend::Cpp => Box::new(crate::box2d::World::new(0.0, GRAVITY as f32)),
+            Backend::Rust => Box::new(RustWorld::new(0.0, GRAVITY as f32)),
+        };
 
         let w = VIEWPORT_W / SCALE;
         let h = VIEWPORT_H / SCALE;
@@ -172,6 +203,7 @@ impl LunarLander {
         let lander_angle = world.state(lander).angle;
 
         // The legs (friction is pybox2d's default 0.2).
+        let mut bodies = vec![moon, lander];
         for (k, i) in [-1.0f64, 1.0].into_iter().enumerate() {
             let leg_angle = (i * 0.05) as f32;
             let tag = [TAG_LEG0, TAG_LEG1][k];
@@ -212,9 +244,14 @@ impl LunarLander {
                 upper_angle: upper as f32,
             };
             world.create_revolute(lander, leg, &joint);
+            bodies.push(leg);
         }
 
-        Sim { world, lander }
+        Sim {
+            world,
+            lander,
+            bodies,
+        }
     }
 
     /// The physics step, shared by `reset` (which steps with action 0) and `step`.

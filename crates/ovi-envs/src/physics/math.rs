@@ -248,25 +248,51 @@ pub(crate) struct Mat33 {
     pub ez: Vec3,
 }
 
-impl Mat33 {
-    pub fn solve33(&self, b: Vec3) -> Vec3 {
-        let mut det = dot3(self.ex, cross3(self.ey, self.ez));
-        if det != 0.0 {
-            det = 1.0 / det;
+/// `b2Mat33::Solve33` and `Solve22` for one matrix solved against many right-hand
+/// sides: the parts that do not depend on `b` (`ey × ez`, both determinants and their
+/// reciprocals) are computed once, by the same operations, so every solve gives the
+/// bits Box2D's per-call computation gives.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Mat33Solver {
+    m: Mat33,
+    ey_x_ez: Vec3,
+    inv_det33: f32,
+    inv_det22: f32,
+}
+
+impl Mat33Solver {
+    pub fn new(m: Mat33) -> Self {
+        let ey_x_ez = cross3(m.ey, m.ez);
+        let mut inv_det33 = dot3(m.ex, ey_x_ez);
+        if inv_det33 != 0.0 {
+            inv_det33 = 1.0 / inv_det33;
         }
+        let (a11, a12, a21, a22) = (m.ex.x, m.ey.x, m.ex.y, m.ey.y);
+        let mut inv_det22 = a11 * a22 - a12 * a21;
+        if inv_det22 != 0.0 {
+            inv_det22 = 1.0 / inv_det22;
+        }
+        Mat33Solver {
+            m,
+            ey_x_ez,
+            inv_det33,
+            inv_det22,
+        }
+    }
+
+    pub fn solve33(&self, b: Vec3) -> Vec3 {
+        let (m, det) = (&self.m, self.inv_det33);
         Vec3::new(
-            det * dot3(b, cross3(self.ey, self.ez)),
-            det * dot3(self.ex, cross3(b, self.ez)),
-            det * dot3(self.ex, cross3(self.ey, b)),
+            det * dot3(b, self.ey_x_ez),
+            det * dot3(m.ex, cross3(b, m.ez)),
+            det * dot3(m.ex, cross3(m.ey, b)),
         )
     }
 
     pub fn solve22(&self, b: Vec2) -> Vec2 {
-        let (a11, a12, a21, a22) = (self.ex.x, self.ey.x, self.ex.y, self.ey.y);
-        let mut det = a11 * a22 - a12 * a21;
-        if det != 0.0 {
-            det = 1.0 / det;
-        }
+        let m = &self.m;
+        let (a11, a12, a21, a22) = (m.ex.x, m.ey.x, m.ex.y, m.ey.y);
+        let det = self.inv_det22;
         Vec2::new(det * (a22 * b.x - a12 * b.y), det * (a11 * b.y - a21 * b.x))
     }
 }

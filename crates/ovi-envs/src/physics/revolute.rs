@@ -7,7 +7,7 @@
 
 use super::contact_solver::PosVel;
 use super::math::{
-    clamp, cross, cross_sv, fabs, Mat22, Mat33, Rot, Vec2, Vec3, ANGULAR_SLOP, LINEAR_SLOP,
+    clamp, cross, cross_sv, fabs, Mat22, Mat33, Mat33Solver, Rot, Vec2, Vec3, ANGULAR_SLOP, LINEAR_SLOP,
     MAX_ANGULAR_CORRECTION,
 };
 
@@ -57,6 +57,8 @@ pub(crate) struct Revolute {
     r_a: Vec2,
     r_b: Vec2,
     mass: Mat33,
+    /// `mass` prepared for the velocity iterations' solves.
+    solver: Mat33Solver,
     motor_mass: f32,
 }
 
@@ -77,6 +79,7 @@ impl Revolute {
             r_a: Vec2::ZERO,
             r_b: Vec2::ZERO,
             mass: Mat33::default(),
+            solver: Mat33Solver::default(),
             motor_mass: 0.0,
         }
     }
@@ -109,6 +112,7 @@ impl Revolute {
         m.ex.z = m.ez.x;
         m.ey.z = m.ez.y;
         m.ez.z = ia + ib;
+        self.solver = Mat33Solver::new(self.mass);
         self.motor_mass = ia + ib;
         if self.motor_mass > 0.0 {
             self.motor_mass = 1.0 / self.motor_mass;
@@ -176,7 +180,7 @@ impl Revolute {
         if self.def.enable_limit && self.limit_state != LimitState::Inactive && !fixed_rotation {
             let cdot1 = vb + cross_sv(wb, rb) - va - cross_sv(wa, ra);
             let cdot2 = wb - wa;
-            let s = self.mass.solve33(Vec3::new(cdot1.x, cdot1.y, cdot2));
+            let s = self.solver.solve33(Vec3::new(cdot1.x, cdot1.y, cdot2));
             let mut impulse = Vec3::new(-s.x, -s.y, -s.z);
             let new_impulse = self.impulse.z + impulse.z;
             let reduce = match self.limit_state {
@@ -187,7 +191,7 @@ impl Revolute {
             if reduce {
                 let ez = Vec2::new(self.mass.ez.x, self.mass.ez.y);
                 let rhs = -cdot1 + self.impulse.z * ez;
-                let reduced = self.mass.solve22(rhs);
+                let reduced = self.solver.solve22(rhs);
                 impulse = Vec3::new(reduced.x, reduced.y, -self.impulse.z);
                 self.impulse.x += reduced.x;
                 self.impulse.y += reduced.y;
@@ -202,7 +206,7 @@ impl Revolute {
             wb += ib * (cross(rb, p) + impulse.z);
         } else {
             let cdot = vb + cross_sv(wb, rb) - va - cross_sv(wa, ra);
-            let impulse = self.mass.solve22(-cdot);
+            let impulse = self.solver.solve22(-cdot);
             self.impulse.x += impulse.x;
             self.impulse.y += impulse.y;
             va -= ma * impulse;

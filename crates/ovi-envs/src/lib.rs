@@ -34,7 +34,6 @@
 use thiserror::Error;
 
 pub mod acrobot;
-mod box2d;
 pub mod cartpole;
 pub mod commands;
 #[cfg(test)]

@@ -1,11 +1,13 @@
-//! Differential test of LunarLander's two physics backends: the Rust port in
-//! `physics/` against the vendored Box2D 2.3.1 C++, stepped on the same actions, with
-//! every body's position, angle, velocities and awake flag compared bit for bit after
-//! every step (and the observations, rewards and termination).
+//! Differential test of LunarLander's Rust physics (`physics/`) against pybox2d: the
+//! actions of episodes recorded from Gymnasium are replayed, and every moving body's
+//! position, angle, velocities and awake flag is compared bit for bit after every step.
+//!
+//! Before the vendored C++ Box2D was deleted, this file also stepped both backends side
+//! by side (150 seeds x random, heuristic and noisy-heuristic policies, up to 1000
+//! steps, every body after every step): all 450 episodes were identical.
 
-use crate::lunar_lander::{heuristic, Backend, LunarLander};
+use crate::lunar_lander::LunarLander;
 use crate::physics::BodyState;
-use crate::seeding::NpRandom;
 use crate::{Action, Env};
 
 fn state_bits(s: &[BodyState]) -> Vec<[u32; 7]> {
@@ -24,77 +26,70 @@ fn state_bits(s: &[BodyState]) -> Vec<[u32; 7]> {
         .collect()
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Policy {
-    Random,
-    Heuristic,
-    /// The heuristic, with a uniformly random action 30% of the time: long flights with
-    /// many ground contacts, bounces and leg events.
-    Noisy,
+/// World states from pybox2d (`tools/gen_lunar_world_states.py`): lander and legs after
+/// the reset and after every step of each recorded episode.
+const WORLD_STATES: &str = include_str!("../tests/fixtures/lunar_world_states.txt");
+
+struct StateEpisode {
+    header: String,
+    actions: Vec<usize>,
+    /// Per step: awake flags and 18 f32 bit patterns (3 bodies x 6).
+    states: Vec<(String, Vec<u32>)>,
 }
 
-/// Runs one episode (up to 1000 steps) on both backends; `None` if identical, else the
-/// first differing step (0 = the reset).
-fn first_divergence(seed: u64, policy: Policy) -> Option<usize> {
-    let mut cpp = LunarLander::with_backend(Backend::Cpp);
-    let mut rust = LunarLander::with_backend(Backend::Rust);
-    let mut actions = NpRandom::from_seed(seed.wrapping_add(1_000_003));
-    let mut obs = cpp.reset(Some(seed));
-    if rust.reset(Some(seed)) != obs || state_bits(&cpp.body_states()) != state_bits(&rust.body_states()) {
-        return Some(0);
-    }
-    for t in 1..=1000 {
-        let a = match policy {
-            Policy::Random => (actions.uniform(0.0, 4.0) as usize).min(3),
-            Policy::Heuristic => heuristic(&obs).unwrap(),
-            Policy::Noisy => {
-                let r = actions.uniform(0.0, 1.0);
-                let a = (actions.uniform(0.0, 4.0) as usize).min(3);
-                if r < 0.3 {
-                    a
-                } else {
-                    heuristic(&obs).unwrap()
-                }
+fn parse_world_states(text: &str) -> Vec<StateEpisode> {
+    let mut eps: Vec<StateEpisode> = Vec::new();
+    for line in text.lines().filter(|l| !l.starts_with('#')) {
+        let f: Vec<&str> = line.split_whitespace().collect();
+        match f[0] {
+            "E" => eps.push(StateEpisode {
+                header: f[1..].join(" "),
+                actions: Vec::new(),
+                states: Vec::new(),
+            }),
+            "A" => eps.last_mut().unwrap().actions = f[1].bytes().map(|b| (b - b'0') as usize).collect(),
+            "W" => {
+                let bits = f[2..]
+                    .iter()
+                    .map(|h| u32::from_str_radix(h, 16).unwrap())
+                    .collect();
+                eps.last_mut().unwrap().states.push((f[1].to_string(), bits));
             }
-        };
-        let sc = cpp.step(&Action::Discrete(a)).unwrap();
-        let sr = rust.step(&Action::Discrete(a)).unwrap();
-        let same_obs = sc
-            .obs
-            .iter()
-            .map(|x| x.to_bits())
-            .eq(sr.obs.iter().map(|x| x.to_bits()));
-        if !same_obs
-            || sc.reward.to_bits() != sr.reward.to_bits()
-            || sc.terminated != sr.terminated
-            || state_bits(&cpp.body_states()) != state_bits(&rust.body_states())
-        {
-            return Some(t);
+            other => panic!("unknown line tag {other:?}"),
         }
-        if sc.terminated {
-            return None;
-        }
-        obs = sc.obs;
     }
-    None
+    eps
+}
+
+/// Lander and legs as the fixture lists them: awake digits and 18 bit patterns.
+fn moving_bodies(env: &LunarLander) -> (String, Vec<u32>) {
+    let s = env.body_states();
+    let awake = s[1..]
+        .iter()
+        .map(|b| if b.awake != 0 { '1' } else { '0' })
+        .collect();
+    let bits = state_bits(&s[1..]).iter().flat_map(|b| b[..6].to_vec()).collect();
+    (awake, bits)
 }
 
 #[test]
-fn rust_physics_matches_cpp_bit_for_bit() {
-    let mut mismatches = Vec::new();
-    let n = 150;
-    let policies = [Policy::Random, Policy::Heuristic, Policy::Noisy];
-    for seed in 0..n {
-        for policy in policies {
-            if let Some(t) = first_divergence(seed, policy) {
-                mismatches.push((seed, policy, t));
-            }
+fn every_body_matches_pybox2d_after_every_step() {
+    let eps = parse_world_states(WORLD_STATES);
+    assert_eq!(eps.len(), 8);
+    for ep in &eps {
+        let seed: u64 = ep.header.split_whitespace().nth(2).unwrap().parse().unwrap();
+        let mut env = LunarLander::new();
+        env.reset(Some(seed));
+        assert_eq!(moving_bodies(&env), ep.states[0], "{}: after reset", ep.header);
+        for (t, &a) in ep.actions.iter().enumerate() {
+            env.step(&Action::Discrete(a)).unwrap();
+            assert_eq!(
+                moving_bodies(&env),
+                ep.states[t + 1],
+                "{}: after step {}",
+                ep.header,
+                t + 1
+            );
         }
     }
-    let total = policies.len() * n as usize;
-    assert!(
-        mismatches.is_empty(),
-        "{} of {total} episodes diverge (seed, policy, first step): {mismatches:?}",
-        mismatches.len()
-    );
 }

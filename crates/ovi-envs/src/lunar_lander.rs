@@ -1,6 +1,6 @@
 //! Gymnasium 1.x `LunarLander-v3`, discrete actions, default parameters (gravity −10,
-//! no wind, no turbulence), on real Box2D 2.3 physics (the vendored Box2D in `box2d/`,
-//! patched to round exactly like the Box2D inside pybox2d 2.3.10; see `box2d/README.md`).
+//! no wind, no turbulence), on Box2D 2.3 physics ported to Rust in `physics/`, which
+//! rounds exactly like the Box2D inside pybox2d 2.3.10 (see `physics/README.md`).
 //!
 //! This is a line-by-line port of `gymnasium/envs/box2d/lunar_lander.py`. Every value is
 //! computed at the precision Python computes it: Python floats are `f64`, Box2D stores
@@ -13,9 +13,7 @@
 //! Gymnasium episodes with `render_mode="rgb_array"`, which creates particles, gave the
 //! same observations and rewards bit for bit as with `render_mode=None`).
 
-use crate::physics::{
-    Body, Filter, Material, PhysicsWorld, Revolute, RustWorld, TAG_LANDER, TAG_LEG0, TAG_LEG1, TAG_MOON,
-};
+use crate::physics::{Body, Filter, Material, Revolute, World, TAG_LANDER, TAG_LEG0, TAG_LEG1, TAG_MOON};
 use crate::seeding::NpRandom;
 use crate::{Action, Env, EnvError, Space, Step};
 
@@ -48,21 +46,11 @@ const GRAVITY: f64 = -10.0;
 /// One episode's Box2D world. A fresh one is built on every reset, as Gymnasium v3 does
 /// (reusing a world leaks broad-phase and contact ordering between episodes).
 struct Sim {
-    world: Box<dyn PhysicsWorld>,
+    world: World,
     lander: Body,
     /// Moon, lander, legs.
     #[cfg_attr(not(test), allow(dead_code))]
     bodies: Vec<Body>,
-}
-
-/// Which physics engine steps the world.
-#[cfg_attr(not(test), allow(dead_code))]
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) enum Backend {
-    /// The vendored Box2D 2.3.1 C++ (`box2d/`).
-    Cpp,
-    /// The Rust port in `physics/`.
-    Rust,
 }
 
 /// Terrain and helipad geometry of the current episode (Gymnasium's `helipad_*`).
@@ -78,7 +66,6 @@ pub struct Helipad {
 /// Observation: 8 × `f32` (x, y, vx, vy, angle, angular velocity, leg contacts);
 /// actions `Discrete(4)`: 0 noop, 1 left engine, 2 main engine, 3 right engine.
 pub struct LunarLander {
-    backend: Backend,
     rng: Option<NpRandom>,
     sim: Option<Sim>,
     helipad: Helipad,
@@ -95,12 +82,7 @@ impl Default for LunarLander {
 
 impl LunarLander {
     pub fn new() -> Self {
-        Self::with_backend(Backend::Cpp)
-    }
-
-    pub(crate) fn with_backend(backend: Backend) -> Self {
         LunarLander {
-            backend,
             rng: None,
             sim: None,
             helipad: Helipad {
@@ -133,10 +115,7 @@ impl LunarLander {
 
     fn build_world(&mut self) -> Sim {
         let rng = self.rng.as_mut().expect("rng is set before build_world");
-        let mut world: Box<dyn PhysicsWorld> = match self.backend {
-            Backend::Cpp => Box::new(crate::box2d::World::new(0.0, GRAVITY as f32)),
-            Backend::Rust => Box::new(RustWorld::new(0.0, GRAVITY as f32)),
-        };
+        let mut world = World::new(0.0, GRAVITY as f32);
 
         let w = VIEWPORT_W / SCALE;
         let h = VIEWPORT_H / SCALE;

@@ -40,7 +40,7 @@ pub struct ContactFlags {
     pub legs: [bool; 2],
 }
 
-/// Body tags the listener understands (as `box2d.rs`'s `TAG_*`).
+/// Body tags the listener understands (`physics::TAG_*`).
 pub(crate) const TAG_LANDER: isize = 2;
 pub(crate) const TAG_LEG0: isize = 3;
 pub(crate) const TAG_LEG1: isize = 4;

@@ -4,9 +4,8 @@
 //! trajectories are bit-identical to Gymnasium's. See `README.md` beside this file for
 //! the parity traps; each module's docs say which Box2D routine it follows.
 //!
-//! [`PhysicsWorld`] is the interface `lunar_lander.rs` steps; [`RustWorld`] implements it
-//! on this module tree, `crate::box2d::World` on the vendored C++ (the differential
-//! test runs both).
+//! [`World`] is the interface `lunar_lander.rs` steps: the calls `lunar_lander.py` makes
+//! through pybox2d, and nothing more.
 
 mod body;
 mod collide;
@@ -26,7 +25,6 @@ pub(crate) use revolute::RevoluteDef as Revolute;
 use math::Vec2;
 
 /// The flags Gymnasium's `ContactDetector` keeps.
-#[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub(crate) struct ContactFlags {
     pub game_over: u8,
@@ -34,7 +32,6 @@ pub(crate) struct ContactFlags {
 }
 
 /// A body's position, angle, velocities and awake flag, as Box2D stores them (`f32`).
-#[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub(crate) struct BodyState {
     pub x: f32,
@@ -58,41 +55,25 @@ pub(crate) use world::Material;
 /// A body handle: its creation index in its world.
 pub(crate) type Body = usize;
 
-/// What LunarLander asks of a physics world (the calls `lunar_lander.py` makes through
-/// pybox2d). Bodies are numbered in creation order.
-pub(crate) trait PhysicsWorld: Send {
-    fn create_body(&mut self, dynamic: bool, pos: (f32, f32), angle: f32, tag: isize) -> Body;
-    /// An edge fixture with default restitution (0) and filter.
-    fn add_edge(&mut self, body: Body, p1: (f32, f32), p2: (f32, f32), density: f32, friction: f32);
-    fn add_polygon(&mut self, body: Body, verts: &[(f32, f32)], m: Material, f: Filter);
-    fn add_box(&mut self, body: Body, hw: f32, hh: f32, m: Material, f: Filter);
-    fn create_revolute(&mut self, a: Body, b: Body, j: &Revolute);
-    fn apply_force_to_center(&mut self, body: Body, force: (f32, f32), wake: bool);
-    fn apply_linear_impulse(&mut self, body: Body, impulse: (f32, f32), point: (f32, f32), wake: bool);
-    fn step(&mut self, dt: f32, velocity_iterations: i32, position_iterations: i32);
-    fn contacts(&self) -> ContactFlags;
-    fn state(&self, body: Body) -> BodyState;
-}
-
-/// The Rust physics world.
-pub(crate) struct RustWorld(world::World);
-
-impl RustWorld {
-    pub fn new(gx: f32, gy: f32) -> Self {
-        RustWorld(world::World::new(Vec2::new(gx, gy)))
-    }
-}
+/// A LunarLander world with Gymnasium's contact listener. Bodies are numbered in
+/// creation order.
+pub(crate) struct World(world::World);
 
 fn v(p: (f32, f32)) -> Vec2 {
     Vec2::new(p.0, p.1)
 }
 
-impl PhysicsWorld for RustWorld {
-    fn create_body(&mut self, dynamic: bool, pos: (f32, f32), angle: f32, tag: isize) -> Body {
+impl World {
+    pub fn new(gx: f32, gy: f32) -> Self {
+        World(world::World::new(Vec2::new(gx, gy)))
+    }
+
+    pub fn create_body(&mut self, dynamic: bool, pos: (f32, f32), angle: f32, tag: isize) -> Body {
         self.0.create_body(dynamic, v(pos), angle, tag)
     }
 
-    fn add_edge(&mut self, body: Body, p1: (f32, f32), p2: (f32, f32), density: f32, friction: f32) {
+    /// An edge fixture with default restitution (0) and filter.
+    pub fn add_edge(&mut self, body: Body, p1: (f32, f32), p2: (f32, f32), density: f32, friction: f32) {
         let m = Material {
             density,
             friction,
@@ -101,32 +82,32 @@ impl PhysicsWorld for RustWorld {
         self.0.create_edge(body, v(p1), v(p2), m);
     }
 
-    fn add_polygon(&mut self, body: Body, verts: &[(f32, f32)], m: Material, f: Filter) {
+    pub fn add_polygon(&mut self, body: Body, verts: &[(f32, f32)], m: Material, f: Filter) {
         let points: Vec<Vec2> = verts.iter().map(|&p| v(p)).collect();
         self.0.create_polygon(body, &points, m, f);
     }
 
-    fn add_box(&mut self, body: Body, hw: f32, hh: f32, m: Material, f: Filter) {
+    pub fn add_box(&mut self, body: Body, hw: f32, hh: f32, m: Material, f: Filter) {
         self.0.create_box(body, hw, hh, m, f);
     }
 
-    fn create_revolute(&mut self, a: Body, b: Body, j: &Revolute) {
+    pub fn create_revolute(&mut self, a: Body, b: Body, j: &Revolute) {
         self.0.create_revolute(a, b, j);
     }
 
-    fn apply_force_to_center(&mut self, body: Body, force: (f32, f32), wake: bool) {
+    pub fn apply_force_to_center(&mut self, body: Body, force: (f32, f32), wake: bool) {
         self.0.apply_force_to_center(body, v(force), wake);
     }
 
-    fn apply_linear_impulse(&mut self, body: Body, impulse: (f32, f32), point: (f32, f32), wake: bool) {
+    pub fn apply_linear_impulse(&mut self, body: Body, impulse: (f32, f32), point: (f32, f32), wake: bool) {
         self.0.apply_linear_impulse(body, v(impulse), v(point), wake);
     }
 
-    fn step(&mut self, dt: f32, velocity_iterations: i32, position_iterations: i32) {
+    pub fn step(&mut self, dt: f32, velocity_iterations: i32, position_iterations: i32) {
         self.0.step(dt, velocity_iterations, position_iterations);
     }
 
-    fn contacts(&self) -> ContactFlags {
+    pub fn contacts(&self) -> ContactFlags {
         let f = self.0.flags;
         ContactFlags {
             game_over: f.game_over as u8,
@@ -134,7 +115,7 @@ impl PhysicsWorld for RustWorld {
         }
     }
 
-    fn state(&self, body: Body) -> BodyState {
+    pub fn state(&self, body: Body) -> BodyState {
         let (p, angle, lv, w, awake) = self.0.body_state(body);
         BodyState {
             x: p.x,

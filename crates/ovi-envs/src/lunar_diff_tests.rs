@@ -32,7 +32,7 @@ const WORLD_STATES: &str = include_str!("../tests/fixtures/lunar_world_states.tx
 
 struct StateEpisode {
     header: String,
-    actions: Vec<usize>,
+    actions: Vec<Action>,
     /// Per step: awake flags and 18 f32 bit patterns (3 bodies x 6).
     states: Vec<(String, Vec<u32>)>,
 }
@@ -47,7 +47,12 @@ fn parse_world_states(text: &str) -> Vec<StateEpisode> {
                 actions: Vec::new(),
                 states: Vec::new(),
             }),
-            "A" => eps.last_mut().unwrap().actions = f[1].bytes().map(|b| (b - b'0') as usize).collect(),
+            "A" => {
+                eps.last_mut().unwrap().actions = f[1]
+                    .bytes()
+                    .map(|b| Action::Discrete((b - b'0') as usize))
+                    .collect()
+            }
             "W" => {
                 let bits = f[2..]
                     .iter()
@@ -72,24 +77,61 @@ fn moving_bodies(env: &LunarLander) -> (String, Vec<u32>) {
     (awake, bits)
 }
 
+/// Replays `ep` on `env` from a reset with `seed`, comparing every body after every step.
+fn replay_and_compare(mut env: LunarLander, seed: u64, ep: &StateEpisode) {
+    env.reset(Some(seed));
+    assert_eq!(moving_bodies(&env), ep.states[0], "{}: after reset", ep.header);
+    for (t, a) in ep.actions.iter().enumerate() {
+        env.step(a).unwrap();
+        assert_eq!(
+            moving_bodies(&env),
+            ep.states[t + 1],
+            "{}: after step {}",
+            ep.header,
+            t + 1
+        );
+    }
+}
+
 #[test]
 fn every_body_matches_pybox2d_after_every_step() {
     let eps = parse_world_states(WORLD_STATES);
     assert_eq!(eps.len(), 8);
     for ep in &eps {
         let seed: u64 = ep.header.split_whitespace().nth(2).unwrap().parse().unwrap();
-        let mut env = LunarLander::new();
-        env.reset(Some(seed));
-        assert_eq!(moving_bodies(&env), ep.states[0], "{}: after reset", ep.header);
-        for (t, &a) in ep.actions.iter().enumerate() {
-            env.step(&Action::Discrete(a)).unwrap();
-            assert_eq!(
-                moving_bodies(&env),
-                ep.states[t + 1],
-                "{}: after step {}",
-                ep.header,
-                t + 1
-            );
+        replay_and_compare(LunarLander::new(), seed, ep);
+    }
+}
+
+/// The continuous variant's traces (`tools/gen_lunar_continuous_fixtures.py`) carry the
+/// same world-state lines: every body after the reset and after every step, bit for bit.
+#[test]
+fn continuous_bodies_match_pybox2d_after_every_step() {
+    let text = include_str!("../tests/fixtures/lunar_continuous_traces.txt");
+    let hex = |h: &str| u32::from_str_radix(h, 16).unwrap();
+    let mut eps: Vec<StateEpisode> = Vec::new();
+    for line in text.lines().filter(|l| !l.starts_with('#')) {
+        let f: Vec<&str> = line.split_whitespace().collect();
+        match f[0] {
+            "E" => eps.push(StateEpisode {
+                header: f[1..3].join(" "),
+                actions: Vec::new(),
+                states: Vec::new(),
+            }),
+            "A" => {
+                let a = f[1..].iter().map(|h| f32::from_bits(hex(h))).collect();
+                eps.last_mut().unwrap().actions.push(Action::Continuous(a));
+            }
+            "W" => {
+                let bits = f[2..].iter().map(|h| hex(h)).collect();
+                eps.last_mut().unwrap().states.push((f[1].to_string(), bits));
+            }
+            _ => {}
         }
+    }
+    assert_eq!(eps.len(), 9);
+    for ep in &eps {
+        let seed: u64 = ep.header.split_whitespace().nth(1).unwrap().parse().unwrap();
+        replay_and_compare(LunarLander::continuous(), seed, ep);
     }
 }

@@ -64,8 +64,12 @@ pub struct Helipad {
 /// `gymnasium.make("LunarLander-v3")` without the `TimeLimit` (1000 steps) wrapper.
 ///
 /// Observation: 8 × `f32` (x, y, vx, vy, angle, angular velocity, leg contacts);
-/// actions `Discrete(4)`: 0 noop, 1 left engine, 2 main engine, 3 right engine.
+/// actions `Discrete(4)`: 0 noop, 1 left engine, 2 main engine, 3 right engine; or, for
+/// [`LunarLander::continuous`], `Box(-1, 1, (2,))` throttles (clipped, as Gymnasium
+/// does; NaN and wrong lengths are refused).
 pub struct LunarLander {
+    /// `LunarLanderContinuous-v3` (`continuous=True`) rather than the discrete v3.
+    continuous: bool,
     rng: Option<NpRandom>,
     sim: Option<Sim>,
     helipad: Helipad,
@@ -82,7 +86,18 @@ impl Default for LunarLander {
 
 impl LunarLander {
     pub fn new() -> Self {
+        Self::with_actions(false)
+    }
+
+    /// `gymnasium.make("LunarLanderContinuous-v3")` without its TimeLimit: actions are
+    /// `Box(-1, 1, (2,), float32)`, main throttle then lateral throttle.
+    pub fn continuous() -> Self {
+        Self::with_actions(true)
+    }
+
+    fn with_actions(continuous: bool) -> Self {
         LunarLander {
+            continuous,
             rng: None,
             sim: None,
             helipad: Helipad {
@@ -234,7 +249,7 @@ impl LunarLander {
     }
 
     /// The physics step, shared by `reset` (which steps with action 0) and `step`.
-    fn physics_step(&mut self, action: usize) -> Step {
+    fn physics_step(&mut self, engines: Engines) -> Step {
         let rng = self.rng.as_mut().expect("rng is set after reset");
         let sim = self.sim.as_mut().expect("sim is set after reset");
         let before = sim.world.state(sim.lander);
@@ -248,8 +263,8 @@ impl LunarLander {
 
         // Impulses and their points are computed in f64 and narrowed only here, at the
         // call into Box2D, as pybox2d does.
-        let m_power = if action == 2 { 1.0 } else { 0.0 };
-        if action == 2 {
+        let m_power = engines.main;
+        if m_power > 0.0 {
             let ox = tip.0 * (MAIN_ENGINE_Y_LOCATION / SCALE + 2.0 * d0) + side.0 * d1;
             let oy = -tip.1 * (MAIN_ENGINE_Y_LOCATION / SCALE + 2.0 * d0) - side.1 * d1;
             let impulse_pos = v2(px + ox, py + oy);
@@ -261,9 +276,8 @@ impl LunarLander {
                 .apply_linear_impulse(sim.lander, impulse, impulse_pos, true);
         }
 
-        let s_power = if action == 1 || action == 3 { 1.0 } else { 0.0 };
-        if action == 1 || action == 3 {
-            let direction = action as f64 - 2.0;
+        let (direction, s_power) = engines.side.unwrap_or((0.0, 0.0));
+        if engines.side.is_some() {
             let ox = tip.0 * d0 + side.0 * (3.0 * d1 + direction * SIDE_ENGINE_AWAY / SCALE);
             let oy = -tip.1 * d0 - side.1 * (3.0 * d1 + direction * SIDE_ENGINE_AWAY / SCALE);
             // Gymnasium uses 17 here where SIDE_ENGINE_HEIGHT (14) was presumably meant.
@@ -329,6 +343,47 @@ impl LunarLander {
     }
 }
 
+/// The engine throttles of one step, as Gymnasium's `step` derives them from the action.
+#[derive(Debug, Clone, Copy)]
+struct Engines {
+    /// `m_power`: 0 (off), 1 (discrete main engine) or 0.5..=1 (continuous throttle).
+    main: f64,
+    /// `(direction, s_power)` when a side engine fires: direction ±1, power 1 (discrete)
+    /// or 0.5..=1 (continuous).
+    side: Option<(f64, f64)>,
+}
+
+impl Engines {
+    const OFF: Engines = Engines {
+        main: 0.0,
+        side: None,
+    };
+
+    /// Discrete actions: 1 left engine, 2 main engine, 3 right engine.
+    fn discrete(a: usize) -> Engines {
+        Engines {
+            main: if a == 2 { 1.0 } else { 0.0 },
+            side: (a == 1 || a == 3).then_some((a as f64 - 2.0, 1.0)),
+        }
+    }
+
+    /// `np.clip(action, -1, +1).astype(np.float64)`, then the main engine fires when
+    /// `action[0] > 0` at `(clip(action[0], 0, 1) + 1) * 0.5` and a side engine when
+    /// `|action[1]| > 0.5`, in the direction `sign(action[1])` at `clip(|action[1]|, 0.5, 1)`.
+    fn continuous(a: [f32; 2]) -> Engines {
+        let a0 = a[0].clamp(-1.0, 1.0) as f64;
+        let a1 = a[1].clamp(-1.0, 1.0) as f64;
+        Engines {
+            main: if a0 > 0.0 {
+                (a0.clamp(0.0, 1.0) + 1.0) * 0.5
+            } else {
+                0.0
+            },
+            side: (a1.abs() > 0.5).then(|| (a1.signum(), a1.abs().clamp(0.5, 1.0))),
+        }
+    }
+}
+
 /// A Python (f64) pair as pybox2d hands it to Box2D: each coordinate narrowed to f32.
 fn v2(x: f64, y: f64) -> (f32, f32) {
     (x as f32, y as f32)
@@ -352,13 +407,17 @@ impl Env for LunarLander {
         self.sim = Some(sim);
         self.done = false;
         // Gymnasium's reset returns the observation of one step with action 0.
-        let first = self.physics_step(0);
+        let first = self.physics_step(Engines::OFF);
         first.obs
     }
 
     fn step(&mut self, action: &Action) -> Result<Step, EnvError> {
-        let a = match action {
-            Action::Discrete(a) if *a < 4 => *a,
+        // Gymnasium clips continuous actions; NaN and wrong lengths are refused.
+        let engines = match (self.continuous, action) {
+            (false, Action::Discrete(a)) if *a < 4 => Engines::discrete(*a),
+            (true, Action::Continuous(v)) if v.len() == 2 && !v.iter().any(|x| x.is_nan()) => {
+                Engines::continuous([v[0], v[1]])
+            }
             _ => {
                 return Err(EnvError::InvalidAction {
                     action: action.clone(),
@@ -369,7 +428,7 @@ impl Env for LunarLander {
         if self.done {
             return Err(EnvError::NeedsReset);
         }
-        let step = self.physics_step(a);
+        let step = self.physics_step(engines);
         if step.terminated {
             self.done = true;
         }
@@ -385,11 +444,22 @@ impl Env for LunarLander {
     }
 
     fn action_space(&self) -> Space {
-        Space::Discrete(4)
+        if self.continuous {
+            Space::Box {
+                low: vec![-1.0; 2],
+                high: vec![1.0; 2],
+            }
+        } else {
+            Space::Discrete(4)
+        }
     }
 
     fn id(&self) -> &str {
-        "LunarLander-v3"
+        if self.continuous {
+            "LunarLanderContinuous-v3"
+        } else {
+            "LunarLander-v3"
+        }
     }
 }
 

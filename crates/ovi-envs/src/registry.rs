@@ -23,6 +23,7 @@ pub const REGISTRY: &[EnvSpec] = &[
     EnvSpec { id: "MountainCar-v0", max_episode_steps: 200, make: || Box::new(mountain_car::MountainCar::new()) },
     EnvSpec { id: "Pendulum-v1", max_episode_steps: 200, make: || Box::new(pendulum::Pendulum::new()) },
     EnvSpec { id: "LunarLander-v3", max_episode_steps: 1000, make: || Box::new(lunar_lander::LunarLander::new()) },
+    EnvSpec { id: "LunarLanderContinuous-v3", max_episode_steps: 1000, make: || Box::new(lunar_lander::LunarLander::continuous()) },
 ];
 
 /// Other names for registered ids. `LunarLander-v2` is the id the paper's authors ran

@@ -16,12 +16,40 @@ use super::math::{
 };
 
 /// `b2Position` and `b2Velocity` of one island body.
+///
+/// The velocity's components are kept apart (`vx`, `w`, `vy`): stored as an adjacent
+/// pair, they seed LLVM's SLP vectorizer, which packs the solvers' velocity arithmetic
+/// into 2-lane SIMD with shuffles on the critical dependency chain (measured on
+/// LunarLander: 20.0k steps/s with the pair, 23.6k apart; same bits either way, since
+/// packed lanes round like scalars).
 #[derive(Debug, Clone, Copy, Default)]
 pub(crate) struct PosVel {
     pub c: Vec2,
     pub a: f32,
-    pub v: Vec2,
+    vx: f32,
     pub w: f32,
+    vy: f32,
+}
+
+impl PosVel {
+    pub fn new(c: Vec2, a: f32, v: Vec2, w: f32) -> PosVel {
+        PosVel {
+            c,
+            a,
+            vx: v.x,
+            w,
+            vy: v.y,
+        }
+    }
+
+    pub fn v(&self) -> Vec2 {
+        Vec2::new(self.vx, self.vy)
+    }
+
+    pub fn set_v(&mut self, v: Vec2) {
+        self.vx = v.x;
+        self.vy = v.y;
+    }
 }
 
 /// What the solver needs from one body.
@@ -130,7 +158,7 @@ impl ContactSolver {
                 vcp.velocity_bias = 0.0;
                 let v_rel = dot(
                     normal,
-                    sb.v + cross_sv(sb.w, vcp.r_b) - sa.v - cross_sv(sa.w, vcp.r_a),
+                    sb.v() + cross_sv(sb.w, vcp.r_b) - sa.v() - cross_sv(sa.w, vcp.r_a),
                 );
                 if v_rel < -VELOCITY_THRESHOLD {
                     vcp.velocity_bias = -inp.restitution * v_rel;
@@ -163,8 +191,8 @@ impl ContactSolver {
         for vc in &self.constraints {
             let inp = &vc.input;
             let (ma, mb, ia, ib) = (inp.a.inv_mass, inp.b.inv_mass, inp.a.inv_i, inp.b.inv_i);
-            let (mut va, mut wa) = (pv[inp.a.index].v, pv[inp.a.index].w);
-            let (mut vb, mut wb) = (pv[inp.b.index].v, pv[inp.b.index].w);
+            let (mut va, mut wa) = (pv[inp.a.index].v(), pv[inp.a.index].w);
+            let (mut vb, mut wb) = (pv[inp.b.index].v(), pv[inp.b.index].w);
             let normal = vc.normal;
             let tangent = cross_vs(normal, 1.0);
             for vcp in &vc.points[..vc.point_count] {
@@ -184,9 +212,9 @@ impl ContactSolver {
             let inp = &vc.input;
             let (ma, mb, ia, ib) = (inp.a.inv_mass, inp.b.inv_mass, inp.a.inv_i, inp.b.inv_i);
             let mut s = Vel {
-                va: pv[inp.a.index].v,
+                va: pv[inp.a.index].v(),
                 wa: pv[inp.a.index].w,
-                vb: pv[inp.b.index].v,
+                vb: pv[inp.b.index].v(),
                 wb: pv[inp.b.index].w,
             };
             let normal = vc.normal;
@@ -296,7 +324,7 @@ impl ContactSolver {
 }
 
 fn store(pv: &mut [PosVel], i: usize, v: Vec2, w: f32) {
-    pv[i].v = v;
+    pv[i].set_v(v);
     pv[i].w = w;
 }
 

@@ -102,7 +102,7 @@ impl World {
                 v *= 1.0 / (1.0 + h * 0.0);
                 w *= 1.0 / (1.0 + h * 0.0);
             }
-            pv.push(PosVel { c, a, v, w });
+            pv.push(PosVel::new(c, a, v, w));
         }
         let mut solver = self.contact_solver(island, step);
         solver.initialize_velocity_constraints(&pv);
@@ -139,7 +139,7 @@ impl World {
             let b = &mut self.bodies[bi];
             b.sweep.c = pv[i].c;
             b.sweep.a = pv[i].a;
-            b.v = pv[i].v;
+            b.v = pv[i].v();
             b.w = pv[i].w;
             b.synchronize_transform();
         }
@@ -194,12 +194,7 @@ impl World {
             .iter()
             .map(|&bi| {
                 let b = &self.bodies[bi];
-                PosVel {
-                    c: b.sweep.c,
-                    a: b.sweep.a,
-                    v: b.v,
-                    w: b.w,
-                }
+                PosVel::new(b.sweep.c, b.sweep.a, b.v, b.w)
             })
             .collect();
         let mut solver = self.contact_solver(island, sub_step);
@@ -222,7 +217,7 @@ impl World {
             let b = &mut self.bodies[bi];
             b.sweep.c = pv[i].c;
             b.sweep.a = pv[i].a;
-            b.v = pv[i].v;
+            b.v = pv[i].v();
             b.w = pv[i].w;
             b.synchronize_transform();
         }
@@ -232,7 +227,7 @@ impl World {
 /// Integrates positions with Box2D's per-step translation and rotation caps.
 fn integrate_positions(pv: &mut [PosVel], h: f32) {
     for s in pv.iter_mut() {
-        let mut v = s.v;
+        let mut v = s.v();
         let mut w = s.w;
         let translation: Vec2 = h * v;
         if dot(translation, translation) > MAX_TRANSLATION_SQUARED {
@@ -246,7 +241,7 @@ fn integrate_positions(pv: &mut [PosVel], h: f32) {
         }
         s.c += h * v;
         s.a += h * w;
-        s.v = v;
+        s.set_v(v);
         s.w = w;
     }
 }

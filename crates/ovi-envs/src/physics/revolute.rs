@@ -95,7 +95,7 @@ impl Revolute {
         self.a = a;
         self.b = b;
         let (sa, sb) = (pv[a.index], pv[b.index]);
-        let (mut va, mut wa, mut vb, mut wb) = (sa.v, sa.w, sb.v, sb.w);
+        let (mut va, mut wa, mut vb, mut wb) = (sa.v(), sa.w, sb.v(), sb.w);
         let (qa, qb) = (Rot::new(sa.a), Rot::new(sb.a));
         self.r_a = qa.mul(self.local_anchor_a - a.local_center);
         self.r_b = qb.mul(self.local_anchor_b - b.local_center);
@@ -163,7 +163,7 @@ impl Revolute {
 
     pub fn solve_velocity_constraints(&mut self, pv: &mut [PosVel], dt: f32) {
         let (ai, bi) = (self.a.index, self.b.index);
-        let (mut va, mut wa, mut vb, mut wb) = (pv[ai].v, pv[ai].w, pv[bi].v, pv[bi].w);
+        let (mut va, mut wa, mut vb, mut wb) = (pv[ai].v(), pv[ai].w, pv[bi].v(), pv[bi].w);
         let (ma, mb, ia, ib) = (self.a.inv_mass, self.b.inv_mass, self.a.inv_i, self.b.inv_i);
         let fixed_rotation = ia + ib == 0.0;
         if self.def.enable_motor && self.limit_state != LimitState::Equal && !fixed_rotation {
@@ -294,6 +294,6 @@ fn solve22(k: &Mat22, b: Vec2) -> Vec2 {
 }
 
 fn store_vel(pv: &mut [PosVel], i: usize, v: Vec2, w: f32) {
-    pv[i].v = v;
+    pv[i].set_v(v);
     pv[i].w = w;
 }

@@ -5,7 +5,7 @@
 # cancelled mid-way (the report job, whose dependency can then never be met, is dropped);
 # the task is resubmitted alone, resumes, and the report job is submitted after it. The
 # records (every runs.jsonl, `wall_s` removed, sorted) must equal a local `ovi sweep` byte
-# for byte, and report.md must exist.
+# for byte, and report.md must exist and say the sweep is complete.
 #
 #   tools/slurm/e2e.sh [OVI_BINARY]     (default: target/debug/ovi; needs root, sbatch, munge)
 #
@@ -106,6 +106,8 @@ sbatch --wait --dependency=afterok:"$jid2" "$report_sbatch" > /dev/null \
 wait_gone "$jid2"
 say "report job done"
 [ -s "$out/report.md" ] || fail "no report.md in $out"
+grep -q "^Complete: every one of the" "$out/report.md" \
+  || fail "report.md does not say the sweep is complete: $(grep -i -A3 incomplete "$out/report.md" | head -5)"
 grep -q "already done" "$out/slurm/logs/sweep-${jid2}_$cancel.log" \
   || fail "the resubmitted task did not resume (see its log)"
 

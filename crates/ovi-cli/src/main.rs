@@ -74,6 +74,10 @@ struct ReproduceArgs {
     /// No progress bar or progress lines.
     #[arg(long, short)]
     quiet: bool,
+    /// size-scaling / gym-grid: remove the records already in --out first (they were made
+    /// with other settings).
+    #[arg(long)]
+    force_new: bool,
 }
 
 #[derive(Subcommand)]
@@ -151,7 +155,16 @@ fn emit(value: &serde_json::Value, out: Option<&PathBuf>) -> Result<()> {
 
 fn reproduce(a: ReproduceArgs) -> Result<()> {
     if il_cmd::is_gym_experiment(&a.experiment) {
-        return il_cmd::reproduce(&a.experiment, a.seeds, a.full, a.out, a.jobs, &a.expert, a.quiet);
+        let opts = il_cmd::ReproduceOptions {
+            seeds: a.seeds,
+            full: a.full,
+            out: a.out,
+            jobs: a.jobs,
+            experts: a.expert,
+            force_new: a.force_new,
+            quiet: a.quiet,
+        };
+        return il_cmd::reproduce(&a.experiment, opts);
     }
     let which: Vec<Synthetic> = if a.experiment == "all" {
         Synthetic::ALL.to_vec()

@@ -3,6 +3,8 @@
 //! serves `ovi run`; [`record`] is the run record and `runs.jsonl`; [`progress`] reports
 //! on stderr; [`slurm`] is the cluster side (shards, array and report scripts).
 
+pub mod lock;
+pub mod manifest;
 pub mod plan;
 pub mod progress;
 pub mod record;

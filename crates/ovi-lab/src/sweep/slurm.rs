@@ -245,7 +245,7 @@ fn spec_copy(text: &str, spec_dir: &Path, origin: &str) -> Result<String, LabErr
 /// directory `out/slurm/logs` and writes `out/slurm/sweep.sbatch` and `out/slurm/report.sbatch`.
 pub fn write_slurm(r: &SlurmRequest) -> Result<SlurmFiles, LabError> {
     let spec = SweepSpec::load(&r.spec)?;
-    let planned = crate::sweep::plan::plan(std::slice::from_ref(&spec), None).len();
+    let planned = crate::sweep::plan::plan(std::slice::from_ref(&spec))?.runs.len();
     let shards = r.shards.unwrap_or(DEFAULT_SHARDS.min(planned));
     if shards == 0 {
         return Err(invalid("--shards: must be ≥ 1"));

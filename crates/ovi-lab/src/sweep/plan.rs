@@ -43,7 +43,8 @@ pub struct Group {
 }
 
 /// An env context to build: the env, how its offline data is collected, and N_max — the
-/// largest N the whole plan has for this env and `[common]` table.
+/// largest N the whole plan has for this env and `[common]` table, and at least the env's
+/// paper N_max.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ContextPlan {
     pub env: String,
@@ -123,10 +124,13 @@ fn context_for(contexts: &mut Vec<ContextPlan>, env: &str, common: &CommonConfig
     if let Some(i) = contexts.iter().position(|c| c.env == env && &c.common == common) {
         return i;
     }
+    // At least the env's paper N_max, as `EnvContext::build` raises it: the value recorded is
+    // the one the offline dataset is collected for.
+    let paper_n_max = ovi_il::env_defaults(env).map_or(0, |d| d.n_max());
     contexts.push(ContextPlan {
         env: env.to_string(),
         common: common.clone(),
-        n_max: 0,
+        n_max: paper_n_max,
     });
     contexts.len() - 1
 }

@@ -75,6 +75,21 @@ impl FiniteClass {
                     });
                 }
                 q_max = q_max.max(v.abs());
+                if !(v.abs() <= crate::mdp::MAX_RETURN) {
+                    return Err(TabularError::OutOfRange {
+                        field: format!("q_class[{m}]"),
+                        index: format!(
+                            "[{}][{}][{}]",
+                            i / (n_states * n_actions),
+                            (i / n_actions) % n_states,
+                            i % n_actions
+                        ),
+                        message: format!(
+                            "value {v:e} is above the limit of {:e} in magnitude (larger values overflow to infinity)",
+                            crate::mdp::MAX_RETURN
+                        ),
+                    });
+                }
             }
         }
         Ok(FiniteClass {

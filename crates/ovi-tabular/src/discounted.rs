@@ -53,6 +53,19 @@ impl DiscountedMdp {
                 index: format!("[{}][{}]", i / n_actions, i % n_actions),
             });
         }
+        // Values reach max|r| / (1 − γ); keep them (and gaps, squares) finite.
+        let r_max = rewards.iter().fold(0.0f64, |m, r| m.max(r.abs()));
+        if !(r_max / (1.0 - gamma) <= crate::mdp::MAX_RETURN) {
+            return Err(TabularError::OutOfRange {
+                field: "rewards".into(),
+                index: "[..][..]".into(),
+                message: format!(
+                    "max |r| / (1 − γ) = {:e} is above the limit of {:e} (larger values overflow to infinity)",
+                    r_max / (1.0 - gamma),
+                    crate::mdp::MAX_RETURN
+                ),
+            });
+        }
         Ok(DiscountedMdp {
             n_states,
             n_actions,

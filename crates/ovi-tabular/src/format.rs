@@ -42,15 +42,20 @@ pub struct Problem {
     pub q_class: Option<FiniteClass>,
 }
 
+/// Checks the shape of `t` against `dims`, then flattens it. The shape is checked first and
+/// the output sized from the data actually present, so dimensions declared in the file
+/// never size an allocation by themselves.
 fn flatten3(field: &str, t: &T3, dims: [usize; 3]) -> Result<Vec<f64>> {
-    let mut out = Vec::with_capacity(dims.iter().product());
     check_len(field, "", t.len(), dims[0])?;
     for (i, a) in t.iter().enumerate() {
         check_len(field, &format!("[{i}]"), a.len(), dims[1])?;
         for (j, b) in a.iter().enumerate() {
             check_len(field, &format!("[{i}][{j}]"), b.len(), dims[2])?;
-            out.extend_from_slice(b);
         }
+    }
+    let mut out = Vec::with_capacity(t.len() * dims[1] * dims[2]);
+    for b in t.iter().flatten() {
+        out.extend_from_slice(b);
     }
     Ok(out)
 }
@@ -80,16 +85,15 @@ pub fn parse_problem(text: &str) -> Result<Problem> {
             "must all be at least 1",
         ));
     }
-    if hz.saturating_mul(ns).saturating_mul(na).saturating_mul(ns) > 200_000_000 {
-        return Err(TabularError::TooLarge(
-            "transitions: more than 2e8 entries".into(),
-        ));
-    }
+    crate::mdp::check_size(hz, ns, na)?;
     check_len("transitions", "", f.transitions.len(), hz)?;
-    let mut dense = Vec::with_capacity(hz * ns * na * ns);
-    for (h, t) in f.transitions.iter().enumerate() {
-        dense.extend(flatten3(&format!("transitions[{h}]"), t, [ns, na, ns])?);
-    }
+    let stages = f
+        .transitions
+        .iter()
+        .enumerate()
+        .map(|(h, t)| flatten3(&format!("transitions[{h}]"), t, [ns, na, ns]))
+        .collect::<Result<Vec<_>>>()?;
+    let dense = stages.concat();
     let rewards = flatten3("rewards", &f.rewards, [hz, ns, na])?;
     let mdp = FiniteMdp::from_dense(hz, ns, na, f.initial, &dense, rewards)?;
     let expert = Policy::new(hz, ns, na, flatten3("expert", &f.expert, [hz, ns, na])?)

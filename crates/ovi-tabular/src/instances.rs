@@ -356,6 +356,7 @@ pub fn suboptimal_expert(horizon: usize, good_action: usize) -> Result<Instance>
             "need H ≥ 1 and action 0 or 1",
         ));
     }
+    crate::mdp::check_size(horizon, 1, 2)?;
     let mut b = MdpBuilder::new(horizon, 1, 2);
     b.initial(0, 1.0);
     for h in 0..horizon {
@@ -402,6 +403,14 @@ pub fn random(
             "random",
             "need H ≥ 1, S ≥ 1, A ≥ 2, class size ≥ 1",
         ));
+    }
+    crate::mdp::check_size(horizon, n_states, n_actions)?;
+    let class_entries = class_size.checked_mul(horizon * n_states * n_actions);
+    if class_entries.is_none_or(|n| n > crate::mdp::MAX_TRANSITION_ENTRIES) {
+        return Err(TabularError::TooLarge(format!(
+            "a class of {class_size} tables [{horizon}][{n_states}][{n_actions}] is above the limit of {} entries",
+            crate::mdp::MAX_TRANSITION_ENTRIES
+        )));
     }
     let simplex = random_simplex;
     let mut b = MdpBuilder::new(horizon, n_states, n_actions);

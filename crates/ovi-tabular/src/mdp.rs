@@ -7,6 +7,78 @@
 use crate::error::{check_distribution, Result, TabularError};
 use crate::rng::SimRng;
 
+/// Largest `H·S·A·S` (entries of a dense transition tensor) an MDP may declare; larger
+/// sizes are refused before anything is allocated.
+pub const MAX_TRANSITION_ENTRIES: usize = 200_000_000;
+
+/// Largest possible return `Σ_h max_{s,a} |r_h(s, a)|` an MDP may have (and largest
+/// magnitude of a value-class entry). Below it, values, differences of values (gaps) and
+/// their squares stay finite in `f64` (`(1e150)² = 1e300 < f64::MAX ≈ 1.8e308`), so no
+/// result of the tabular engine can overflow to infinity (and then be written as `null`).
+pub const MAX_RETURN: f64 = 1e150;
+
+/// Refuses `(H, S, A)` whose dense transition tensor would exceed
+/// [`MAX_TRANSITION_ENTRIES`] (also any product that overflows `usize`).
+pub fn check_size(horizon: usize, n_states: usize, n_actions: usize) -> Result<()> {
+    let n = horizon
+        .checked_mul(n_states)
+        .and_then(|x| x.checked_mul(n_actions))
+        .and_then(|x| x.checked_mul(n_states));
+    match n {
+        Some(n) if n <= MAX_TRANSITION_ENTRIES => Ok(()),
+        _ => Err(TabularError::TooLarge(format!(
+            "an MDP with horizon {horizon}, {n_states} states and {n_actions} actions has H·S·A·S = {} \
+             transition entries, above the limit of {MAX_TRANSITION_ENTRIES}",
+            n.map_or_else(|| "more than 2^64".to_string(), |n| n.to_string())
+        ))),
+    }
+}
+
+/// Refuses rewards whose largest possible return `Σ_h max_{s,a} |r_h(s,a)|` exceeds
+/// [`MAX_RETURN`] (`rewards` flattened `[H][S][A]`, all finite).
+pub(crate) fn check_return_bound(
+    rewards: &[f64],
+    horizon: usize,
+    n_states: usize,
+    n_actions: usize,
+) -> Result<()> {
+    let per_h = n_states * n_actions;
+    if per_h == 0 {
+        return Ok(());
+    }
+    let mut total = 0.0f64;
+    let (mut worst, mut worst_abs) = (0usize, 0.0f64);
+    for (h, stage) in rewards.chunks(per_h).enumerate().take(horizon) {
+        let mut m = 0.0f64;
+        for (i, r) in stage.iter().enumerate() {
+            if r.abs() > m {
+                m = r.abs();
+            }
+            if r.abs() > worst_abs {
+                (worst, worst_abs) = (h * per_h + i, r.abs());
+            }
+        }
+        total += m;
+    }
+    if !(total <= MAX_RETURN) {
+        return Err(TabularError::OutOfRange {
+            field: "rewards".into(),
+            index: format!(
+                "[{}][{}][{}]",
+                worst / per_h,
+                (worst / n_actions) % n_states,
+                worst % n_actions
+            ),
+            message: format!(
+                "reward {:e}: the largest possible return Σ_h max_(s,a) |r_h(s,a)| = {total:e} is above \
+                 the limit of {MAX_RETURN:e} (larger values overflow to infinity)",
+                rewards[worst]
+            ),
+        });
+    }
+    Ok(())
+}
+
 /// A finite-horizon MDP with sparse (CSR) transition rows, one row per `(h, s, a)`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FiniteMdp {
@@ -163,6 +235,7 @@ impl FiniteMdp {
             }
         }
         row_start.push(next.len());
+        check_return_bound(&rewards, horizon, n_states, n_actions)?;
         Ok(FiniteMdp {
             horizon,
             n_states,
@@ -184,6 +257,7 @@ impl FiniteMdp {
         transitions: &[f64],
         rewards: Vec<f64>,
     ) -> Result<Self> {
+        check_size(horizon, n_states, n_actions)?;
         let n_rows = horizon * n_states * n_actions;
         if transitions.len() != n_rows * n_states {
             return Err(shape("transitions", n_rows * n_states, transitions.len()));

@@ -1,0 +1,144 @@
+//! Fuzz targets for the JSON MDP and policy formats (`format::parse_problem`,
+//! `format::parse_policy`): mutated valid files must give `Ok` or a typed error, never a panic,
+//! a huge allocation or a hang; an accepted MDP must have finite values. Cases:
+//! `OVI_FUZZ_CASES` (default below); see `tools/fuzz/mutator.rs`.
+
+#[path = "../../../tools/fuzz/mutator.rs"]
+mod mutator;
+
+use ovi_tabular::format::{instance_to_json, parse_policy, parse_problem, policy_to_json};
+use ovi_tabular::instances::{self, Theta};
+use ovi_tabular::{expected_return, optimal_values, SimRng, TabularError};
+
+fn corpus() -> Vec<Vec<u8>> {
+    let mut rng = SimRng::new(3);
+    let insts = [
+        instances::lower_bound(Theta::Theta1),
+        instances::lower_bound_any_algo(2, 0.1, &[1, 0], Theta::Theta2).unwrap(),
+        instances::suboptimal_expert(3, 1).unwrap(),
+        instances::random(2, 3, 2, 2, &mut rng).unwrap(),
+    ];
+    let mut c: Vec<Vec<u8>> = insts
+        .iter()
+        .map(|i| instance_to_json(i).to_string().into_bytes())
+        .collect();
+    c.push(
+        serde_json::to_string_pretty(&instance_to_json(&insts[0]))
+            .unwrap()
+            .into_bytes(),
+    );
+    c
+}
+
+#[test]
+fn fuzz_parse_problem() {
+    let corpus = corpus();
+    mutator::run("mdp-json", &corpus, mutator::cases(20_000), |input| {
+        let text = String::from_utf8_lossy(input);
+        if let Ok(p) = parse_problem(&text) {
+            // Accepted files evaluate to finite numbers (no `"gap": null` downstream).
+            let j = expected_return(&p.mdp, &p.expert);
+            assert!(j.is_finite(), "J^E = {j}");
+            let v = optimal_values(&p.mdp);
+            assert!(v.v.iter().all(|x| x.is_finite()));
+            let pol = policy_to_json(&p.expert).to_string();
+            let back = parse_policy(&pol, p.mdp.horizon(), p.mdp.n_states(), p.mdp.n_actions()).unwrap();
+            assert_eq!(back, p.expert);
+        }
+    });
+}
+
+/// Structural mutations (extreme numbers, removed or duplicated entries) of valid files,
+/// which reach the shape and value checks that byte mutations rarely get past.
+#[test]
+fn fuzz_parse_problem_structured() {
+    let corpus: Vec<serde_json::Value> = corpus()
+        .iter()
+        .map(|c| serde_json::from_slice(c).unwrap())
+        .collect();
+    let n = mutator::cases(20_000);
+    let base = mutator::seed();
+    let mut accepted = 0;
+    for case in 0..n {
+        let mut m = mutator::Mutator::new(base.wrapping_add(case as u64));
+        let mut v = m.pick(&corpus).clone();
+        for _ in 0..1 + m.below(3) {
+            mutator::mutate_json(&mut m, &mut v);
+        }
+        let text = v.to_string();
+        let r = std::panic::catch_unwind(|| match parse_problem(&text) {
+            Ok(p) => {
+                assert!(expected_return(&p.mdp, &p.expert).is_finite());
+                assert!(optimal_values(&p.mdp).q.iter().all(|x| x.is_finite()));
+                true
+            }
+            Err(_) => false,
+        });
+        match r {
+            Ok(ok) => accepted += ok as usize,
+            Err(_) => panic!("case {case} (OVI_FUZZ_SEED={base}) panicked on {text}"),
+        }
+    }
+    eprintln!("structured MDP fuzz: {accepted} of {n} mutated files accepted");
+}
+
+#[test]
+fn fuzz_parse_policy() {
+    let inst = instances::lower_bound(Theta::Theta1);
+    let (h, s, a) = (inst.mdp.horizon(), inst.mdp.n_states(), inst.mdp.n_actions());
+    let corpus = vec![policy_to_json(&inst.expert).to_string().into_bytes()];
+    mutator::run("policy-json", &corpus, mutator::cases(20_000), |input| {
+        let _ = parse_policy(&String::from_utf8_lossy(input), h, s, a);
+    });
+}
+
+fn lower() -> serde_json::Value {
+    instance_to_json(&instances::lower_bound(Theta::Theta1))
+}
+
+/// Rewards near `f64::MAX` used to make `J` infinite (written as `"gap": null` by the CLI).
+#[test]
+fn regression_overflowing_rewards_are_refused() {
+    let mut v = lower();
+    v["rewards"][0][0] = serde_json::json!([1e308, 1e308]);
+    v["rewards"][1][0] = serde_json::json!([1e308, 1e308]);
+    let e = parse_problem(&v.to_string()).unwrap_err();
+    assert!(matches!(e, TabularError::OutOfRange { .. }), "{e}");
+    let msg = e.to_string();
+    assert!(msg.contains("rewards") && msg.contains("1e150"), "{msg}");
+    // At the limit everything stays finite.
+    let mut v = lower();
+    v["rewards"][0][0] = serde_json::json!([5e149, -5e149]);
+    v["rewards"][1][0] = serde_json::json!([5e149, 0.0]);
+    let p = parse_problem(&v.to_string()).unwrap();
+    assert!(expected_return(&p.mdp, &p.expert).is_finite());
+
+    let mut v = lower();
+    v["q_class"][0][0][0] = serde_json::json!([1e300, 0.0]);
+    let msg = parse_problem(&v.to_string()).unwrap_err().to_string();
+    assert!(msg.contains("q_class[0]") && msg.contains("limit"), "{msg}");
+}
+
+/// A file declaring 10^12 states is refused by size, before its arrays are looked at.
+#[test]
+fn regression_huge_declared_sizes_are_refused_before_allocation() {
+    for (h, s, a) in [
+        (1u64, 1_000_000_000_000u64, 2u64),
+        (u64::MAX, 2, 2),
+        (100, 10_000, 10),
+    ] {
+        let text = format!(
+            r#"{{"horizon": {h}, "n_states": {s}, "n_actions": {a}, "initial": [1.0],
+                "transitions": [[[[1.0]]]], "rewards": [[[0.0]]], "expert": [[[1.0]]]}}"#
+        );
+        let e = parse_problem(&text).unwrap_err();
+        assert!(matches!(e, TabularError::TooLarge(_)), "{e}");
+        assert!(e.to_string().contains("limit of 200000000"), "{e}");
+    }
+    // A consistent outer length with a wrong inner one used to reserve H·S·A·S floats first.
+    let text = r#"{"horizon": 1, "n_states": 9000, "n_actions": 2, "initial": [1.0],
+        "transitions": [[]], "rewards": [], "expert": []}"#;
+    assert!(matches!(parse_problem(text), Err(TabularError::Shape { .. })));
+    assert!(instances::random(1, 1 << 40, 2, 1, &mut SimRng::new(0)).is_err());
+    assert!(instances::suboptimal_expert(1 << 40, 0).is_err());
+}

@@ -216,7 +216,9 @@ pub fn load_mlp(path: impl AsRef<Path>) -> Result<(Mlp, BTreeMap<String, String>
     Ok((m, f.metadata))
 }
 
-/// Parses safetensors bytes; `origin` names the source in errors.
+/// Parses safetensors bytes; `origin` names the source in errors. Refuses a file whose
+/// architecture metadata disagrees with its tensors (checked before any network is
+/// allocated) and any non-finite weight, naming the tensor.
 pub fn from_bytes(bytes: &[u8], origin: &Path) -> Result<NetFile> {
     let fmt = |msg: String| NnError::Format {
         path: origin.to_path_buf(),
@@ -242,6 +244,27 @@ pub fn from_bytes(bytes: &[u8], origin: &Path) -> Result<NetFile> {
             "`{NETS_KEY}` metadata: format `{}` is not `{FORMAT}`",
             arch.format
         )));
+    }
+    // The architecture comes from the file: check that every tensor it names is present
+    // with its shape (so the data really is in the file) before allocating any network.
+    for net in &arch.nets {
+        for (l, w) in net.sizes.windows(2).enumerate() {
+            for (kind, shape) in [("weight", vec![w[1], w[0]]), ("bias", vec![w[1]])] {
+                let name = tensor_name(&net.prefix, l, kind);
+                let t = st.tensor(&name).map_err(|_| NnError::Tensor {
+                    path: origin.to_path_buf(),
+                    name: name.clone(),
+                    msg: "missing".into(),
+                })?;
+                if t.shape() != shape.as_slice() {
+                    return Err(NnError::Tensor {
+                        path: origin.to_path_buf(),
+                        name,
+                        msg: format!("shape {:?}, expected {:?}", t.shape(), shape),
+                    });
+                }
+            }
+        }
     }
     let mut expected = std::collections::BTreeSet::new();
     let mut nets = Vec::new();
@@ -273,8 +296,20 @@ pub fn from_bytes(bytes: &[u8], origin: &Path) -> Result<NetFile> {
                 } else {
                     m.bias_mut(l)
                 };
-                for (d, c) in dst.iter_mut().zip(t.data().chunks_exact(4)) {
+                if t.data().len() != dst.len() * 4 {
+                    return Err(terr(format!(
+                        "{} bytes of data, expected {}",
+                        t.data().len(),
+                        dst.len() * 4
+                    )));
+                }
+                for (i, (d, c)) in dst.iter_mut().zip(t.data().chunks_exact(4)).enumerate() {
                     *d = f32::from_le_bytes([c[0], c[1], c[2], c[3]]);
+                    if !d.is_finite() {
+                        return Err(terr(format!(
+                            "element {i} is {d}: weight files must hold finite values"
+                        )));
+                    }
                 }
                 expected.insert(name);
             }

@@ -55,6 +55,10 @@ pub struct Mlp {
     params: Vec<f32>,
 }
 
+/// Largest number of parameters an [`Mlp`] may have (2^30 `f32`s, 4 GiB): larger
+/// architectures (e.g. a width typed by mistake) are refused before allocating.
+pub const MAX_PARAMS: usize = 1 << 30;
+
 impl Mlp {
     /// An MLP with all parameters zero (use [`crate::init`] or [`Mlp::torch_default`] /
     /// [`Mlp::orthogonal`] for real initializations).
@@ -70,6 +74,19 @@ impl Mlp {
                 sizes: sizes.to_vec(),
                 msg: "every width must be ≥ 1".into(),
             });
+        }
+        let too_large = || NnError::Architecture {
+            sizes: sizes.to_vec(),
+            msg: format!("more than {MAX_PARAMS} parameters (the limit)"),
+        };
+        let mut total: usize = 0;
+        for w in sizes.windows(2) {
+            total = w[0]
+                .checked_mul(w[1])
+                .and_then(|n| n.checked_add(w[1]))
+                .and_then(|n| n.checked_add(total))
+                .filter(|&n| n <= MAX_PARAMS)
+                .ok_or_else(too_large)?;
         }
         let mut layers = Vec::with_capacity(sizes.len() - 1);
         let mut off = 0;

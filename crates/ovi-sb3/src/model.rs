@@ -492,6 +492,15 @@ fn to_layer(name: &str, w: Option<Tensor>, b: Option<Tensor>) -> Result<DenseLay
             b.shape
         )));
     }
+    for (kind, t) in [("weight", &w), ("bias", &b)] {
+        if let Some(i) = t.data.iter().position(|x| !x.is_finite()) {
+            return Err(Sb3Error::Tensor {
+                archive: "policy.pth".into(),
+                name: format!("{name}.{kind}"),
+                msg: format!("element {i} is {}: weights must be finite", t.data[i]),
+            });
+        }
+    }
     Ok(DenseLayer {
         out_dim,
         in_dim,

@@ -74,6 +74,9 @@ const MAX_DEPTH: u32 = 64;
 /// Total nodes `BINGET`/`DUP` may copy. Copies are by value (no sharing), so without a
 /// budget a few kilobytes of memo re-use could build an exponentially large tree.
 const CLONE_BUDGET: usize = 1 << 20;
+/// Largest dict. Keys are compared linearly (values are not hashable), so this bounds the
+/// quadratic cost of SETITEMS; a state dict has a few entries per layer.
+const MAX_DICT: usize = 1 << 14;
 
 /// A stack or memo slot: the value and its nesting depth (1 for a scalar).
 type Slot = (Value, u32);
@@ -373,6 +376,9 @@ impl<'a> Vm<'a> {
                 }
                 b'd' => {
                     let (items, d) = self.pop_mark()?;
+                    if items.len() / 2 > MAX_DICT {
+                        return self.err(format!("dict with more than {MAX_DICT} entries"));
+                    }
                     let kv = self.pairs(items)?;
                     self.push_built(Value::Dict(kv), d)?
                 }
@@ -506,6 +512,13 @@ impl<'a> Vm<'a> {
         self.deepen(child_depth)?;
         match &mut self.top_mut()?.0 {
             Value::Dict(d) => {
+                if d.len().saturating_add(pairs.len()) > MAX_DICT {
+                    return Err(Sb3Error::Pickle {
+                        entry: self.entry.to_string(),
+                        offset: self.pos,
+                        msg: format!("dict with more than {MAX_DICT} entries"),
+                    });
+                }
                 for (k, v) in pairs {
                     // Later keys replace earlier ones, as in Python.
                     if let Some(slot) = d.iter_mut().find(|(ek, _)| *ek == k) {

@@ -7,6 +7,9 @@ use std::io::{Cursor, Read};
 use crate::error::{Result, Sb3Error};
 use crate::pickle::{self, TensorRef, Value};
 
+/// Largest archive entry read (256 MiB, some 64M float32 weights: far above any MlpPolicy).
+pub const MAX_ENTRY_BYTES: u64 = 256 << 20;
+
 /// One named tensor of a state dict, materialised as contiguous row-major `f32`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Tensor {
@@ -89,12 +92,21 @@ fn read_entry_opt<R: Read + std::io::Seek>(
             })
         }
     };
-    // The declared size is only a hint (it comes from the file), so cap the reservation.
+    // The declared size is only a hint (it comes from the file), so cap the reservation,
+    // and stop reading past MAX_ENTRY_BYTES (a deflate bomb inflates without bound).
     let mut buf = Vec::with_capacity((f.size() as usize).min(1 << 24));
-    f.read_to_end(&mut buf).map_err(|e| Sb3Error::Zip {
-        archive: format!("{archive} (entry {name})"),
-        source: e.into(),
-    })?;
+    (&mut f)
+        .take(MAX_ENTRY_BYTES + 1)
+        .read_to_end(&mut buf)
+        .map_err(|e| Sb3Error::Zip {
+            archive: format!("{archive} (entry {name})"),
+            source: e.into(),
+        })?;
+    if buf.len() as u64 > MAX_ENTRY_BYTES {
+        return Err(Sb3Error::Unsupported(format!(
+            "{archive}: entry {name} inflates to more than {MAX_ENTRY_BYTES} bytes (the limit)"
+        )));
+    }
     Ok(Some(buf))
 }
 

@@ -137,6 +137,7 @@ impl BenchResult {
 /// `ovi env bench --env ID --steps N [--num-envs M] [--discretize K]`: steps a
 /// [`VecEnv`] of `num_envs` environments (auto-reset) with uniformly random actions,
 /// `steps` environment steps in total (rounded up to whole vector steps), on this thread.
+/// `steps = 0` and `num_envs = 0` are refused.
 pub fn bench(
     env_id: &str,
     discretize: Option<usize>,
@@ -144,7 +145,16 @@ pub fn bench(
     num_envs: usize,
     seed: u64,
 ) -> Result<BenchResult, EnvError> {
-    let num_envs = num_envs.max(1);
+    if steps == 0 {
+        return Err(EnvError::Invalid(
+            "bench: --steps must be at least 1, got 0".into(),
+        ));
+    }
+    if num_envs == 0 {
+        return Err(EnvError::Invalid(
+            "bench: --num-envs must be at least 1, got 0".into(),
+        ));
+    }
     let mut venv = VecEnv::new(env_id, discretize, num_envs)?;
     let mut rng = NpRandom::from_seed(seed.wrapping_add(0x5eed));
     let space = venv.action_space().clone();

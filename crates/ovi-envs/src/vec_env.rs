@@ -29,6 +29,9 @@ pub struct VecStep {
     pub episode: Vec<Option<(f64, usize)>>,
 }
 
+/// Largest `num_envs` of a [`VecEnv`] (each sub-environment is a separate simulator).
+pub const MAX_NUM_ENVS: usize = 1 << 16;
+
 /// A vector of environments of one id with same-step autoreset.
 pub struct VecEnv {
     envs: Vec<Box<dyn Env>>,
@@ -44,6 +47,11 @@ pub struct VecEnv {
 impl VecEnv {
     /// `num_envs` copies of `make_with(id, discretize)`.
     pub fn new(id: &str, discretize: Option<usize>, num_envs: usize) -> Result<Self, EnvError> {
+        if num_envs == 0 || num_envs > MAX_NUM_ENVS {
+            return Err(EnvError::Invalid(format!(
+                "num_envs must be in 1..={MAX_NUM_ENVS}, got {num_envs}"
+            )));
+        }
         let envs = (0..num_envs)
             .map(|_| make_with(id, discretize))
             .collect::<Result<Vec<_>, _>>()?;

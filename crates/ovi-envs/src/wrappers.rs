@@ -120,6 +120,9 @@ pub fn linspace(start: f64, stop: f64, num: usize) -> Vec<f64> {
 ///
 /// This is the paper authors' discretization (`linspace(-2, 2, 11)` for Pendulum-v1), not
 /// Gymnasium's `DiscretizeAction` wrapper, which uses bin centres.
+/// Largest bin count of [`DiscretizeActions`] (each bin is a prebuilt action).
+pub const MAX_BINS: usize = 1 << 20;
+
 pub struct DiscretizeActions {
     inner: Box<dyn Env>,
     values: Vec<f32>,
@@ -140,10 +143,10 @@ impl DiscretizeActions {
                 )))
             }
         };
-        if n == 0 {
-            return Err(EnvError::Invalid(
-                "--discretize needs at least 1 bin, got 0".to_string(),
-            ));
+        if n == 0 || n > MAX_BINS {
+            return Err(EnvError::Invalid(format!(
+                "--discretize needs 1..={MAX_BINS} bins, got {n}"
+            )));
         }
         if !(low.is_finite() && high.is_finite()) {
             return Err(EnvError::Invalid(format!(

@@ -243,8 +243,8 @@ pub fn check_env_fit(
 }
 
 impl Expert {
-    /// Builds an expert from networks, checking them against the environment and filling
-    /// the format fields of `metadata`.
+    /// Builds an expert from networks, checking them against the environment (and that
+    /// every weight is finite) and filling the format fields of `metadata`.
     pub fn new(
         kind: ExpertKind,
         env_id: &str,
@@ -254,6 +254,15 @@ impl Expert {
         metadata: BTreeMap<String, String>,
     ) -> Result<Expert> {
         check_env_fit(env_id, discretize, policy.input_dim(), policy.output_dim())?;
+        for (name, net) in [("policy", Some(&policy)), ("value", value.as_ref())] {
+            let Some(net) = net else { continue };
+            if let Some(i) = net.params().iter().position(|x| !x.is_finite()) {
+                return Err(ExpertError::Mismatch(format!(
+                    "{name} network: parameter {i} is {}; an expert's weights must be finite",
+                    net.params()[i]
+                )));
+            }
+        }
         if let Some(v) = &value {
             if v.input_dim() != policy.input_dim() || v.output_dim() != 1 {
                 return Err(ExpertError::Mismatch(format!(
@@ -506,7 +515,13 @@ impl Expert {
     /// seeded with `seed`, later ones continuing the environment's stream (as repeated
     /// `env.reset()` in Gymnasium). Deterministic: greedy actions; stochastic: actions
     /// sampled from [`Expert::action_probs`] with a ChaCha8 stream seeded by `seed`.
+    /// `episodes = 0` is refused.
     pub fn evaluate(&self, episodes: usize, stochastic: bool, seed: u64) -> Result<EvalResult> {
+        if episodes == 0 {
+            return Err(ExpertError::Mismatch(
+                "evaluation needs at least 1 episode, got 0".into(),
+            ));
+        }
         let mut env = ovi_envs::make_with(&self.env_id, self.discretize)?;
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
         let a = self.n_actions();

@@ -158,6 +158,11 @@ impl Replay {
 }
 
 fn validate(c: &DqnConfig) -> Result<()> {
+    if c.total_timesteps == 0 {
+        return Err(RlError::Config(
+            "total_timesteps must be ≥ 1 (0 would save an untrained expert)".into(),
+        ));
+    }
     if c.buffer_size == 0 || c.batch_size == 0 || c.train_freq == 0 || c.target_update_interval == 0 {
         return Err(RlError::Config(
             "buffer_size, batch_size, train_freq and target_update_interval must be ≥ 1".into(),

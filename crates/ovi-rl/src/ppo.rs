@@ -146,7 +146,10 @@ fn validate(c: &PpoConfig) -> Result<()> {
     if c.n_envs == 0 || c.n_steps == 0 || c.batch_size == 0 || c.n_epochs == 0 {
         return bad("n_envs, n_steps, batch_size and n_epochs must be ≥ 1".into());
     }
-    if c.n_steps * c.n_envs < 2 {
+    if c.total_timesteps == 0 {
+        return bad("total_timesteps must be ≥ 1 (0 would save an untrained expert)".into());
+    }
+    if c.n_steps.saturating_mul(c.n_envs) < 2 {
         return bad("n_steps·n_envs must be > 1 (advantage normalization)".into());
     }
     if !(0.0..=1.0).contains(&c.gamma) || !(0.0..=1.0).contains(&c.gae_lambda) {

@@ -130,6 +130,18 @@ fn bad_configs_are_errors() {
     .is_err());
     assert!(train_ppo("Pendulum-v1", None, &small_ppo(0), false).is_err()); // continuous
     assert!(train_dqn("NoSuchEnv-v0", None, &DqnConfig::default(), false).is_err());
+    // 0 steps used to save an untrained expert.
+    let zero_ppo = ovi_rl::AlgoConfig::Ppo(PpoConfig {
+        total_timesteps: 0,
+        ..small_ppo(0)
+    });
+    let e = ovi_rl::train_expert("CartPole-v1", None, &zero_ppo, "t", 0, 0, false).unwrap_err();
+    assert!(e.to_string().contains("total_timesteps"), "{e}");
+    let zero_dqn = ovi_rl::AlgoConfig::Dqn(DqnConfig {
+        total_timesteps: 0,
+        ..DqnConfig::default()
+    });
+    assert!(ovi_rl::train_expert("Pendulum-v1", Some(11), &zero_dqn, "t", 0, 0, false).is_err());
 }
 
 /// The shipped CartPole expert is reproducible: its recorded command retrains the same

@@ -31,10 +31,17 @@ impl StepSchedule {
     }
 }
 
-/// Numerically stable `out = softmax(scale · z)`.
+/// Numerically stable `out = softmax(scale · z)`. When `scale · z` overflows (a huge step
+/// size), the result is the limit `scale → ∞`: uniform over the maximizers of `z` (of `−z`
+/// for a negative scale), never NaN.
 #[inline]
 pub fn softmax_into(z: &[f64], scale: f64, out: &mut [f64]) {
     let m = z.iter().map(|&v| scale * v).fold(f64::NEG_INFINITY, f64::max);
+    // A finite maximum means every `scale · v` is finite or −∞ (for finite `z`): the
+    // usual path, unchanged. Otherwise (±∞, or NaN from ∞·0, which `max` skips) the limit.
+    if !m.is_finite() {
+        return softmax_limit(z, scale, out);
+    }
     let mut sum = 0.0;
     for (o, &v) in out.iter_mut().zip(z) {
         let d = scale * v - m;
@@ -45,6 +52,32 @@ pub fn softmax_into(z: &[f64], scale: f64, out: &mut [f64]) {
     }
     for o in out.iter_mut() {
         *o /= sum;
+    }
+}
+
+/// [`softmax_into`]'s limit for an overflowing `scale · z`: uniform over the entries
+/// maximizing `sign(scale) · z` (all entries when `scale` is 0 or NaN).
+#[cold]
+fn softmax_limit(z: &[f64], scale: f64, out: &mut [f64]) {
+    let sign = if scale > 0.0 {
+        1.0
+    } else if scale < 0.0 {
+        -1.0
+    } else {
+        0.0
+    };
+    let best = z.iter().map(|&v| sign * v).fold(f64::NEG_INFINITY, f64::max);
+    let mut n = 0usize;
+    for (o, &v) in out.iter_mut().zip(z) {
+        *o = if sign * v == best { 1.0 } else { 0.0 };
+        n += (*o == 1.0) as usize;
+    }
+    if n == 0 {
+        out.iter_mut().for_each(|o| *o = 1.0);
+        n = out.len();
+    }
+    for o in out.iter_mut() {
+        *o /= n as f64;
     }
 }
 

@@ -142,3 +142,46 @@ fn regression_huge_declared_sizes_are_refused_before_allocation() {
     assert!(instances::random(1, 1 << 40, 2, 1, &mut SimRng::new(0)).is_err());
     assert!(instances::suboptimal_expert(1 << 40, 0).is_err());
 }
+
+/// A huge step size made `η·Q` overflow in the softmax (inf − inf = NaN probabilities, so
+/// `J = NaN`, written as `"gap": null`); the softmax now takes its limit, uniform over the
+/// maximizers.
+#[test]
+fn regression_huge_step_size_gives_finite_policies() {
+    use ovi_tabular::algos::spoil::{spoil, SpoilConfig};
+    use ovi_tabular::{collect_demonstrations, ExpertOracle, StepSchedule, TieBreak};
+    let mut v = lower();
+    // Scale the class up to the value limit.
+    for m in v["q_class"].as_array_mut().unwrap() {
+        for x in m
+            .as_array_mut()
+            .unwrap()
+            .iter_mut()
+            .flat_map(|s| s.as_array_mut().unwrap())
+        {
+            for q in x.as_array_mut().unwrap() {
+                *q = serde_json::json!(q.as_f64().unwrap() * 1e149);
+            }
+        }
+    }
+    let p = parse_problem(&v.to_string()).unwrap();
+    let class = ovi_tabular::ValueClass::Finite(p.q_class.clone().unwrap());
+    for eta in [1e300, f64::MAX] {
+        let mut rng = SimRng::new(1);
+        let mut ex = ExpertOracle::new(p.expert.clone());
+        let demos = collect_demonstrations(&p.mdp, &mut ex, 20, &mut rng);
+        let cfg = SpoilConfig {
+            k: 5,
+            schedule: StepSchedule::Constant { eta },
+            tie_break: TieBreak::First,
+        };
+        let run = spoil(&demos, &class, &cfg, &mut rng).unwrap();
+        assert!(run.policy.as_slice().iter().all(|x| x.is_finite()), "eta {eta}");
+        assert!(expected_return(&p.mdp, &run.policy).is_finite());
+    }
+    let mut out = [0.0; 3];
+    ovi_tabular::softmax::softmax_into(&[1.0, 2.0, 2.0], f64::MAX, &mut out);
+    assert_eq!(out, [0.0, 0.5, 0.5]);
+    ovi_tabular::softmax::softmax_into(&[1.0, 2.0, 3.0], 0.5, &mut out);
+    assert!((out.iter().sum::<f64>() - 1.0).abs() < 1e-15);
+}

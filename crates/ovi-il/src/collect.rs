@@ -2,7 +2,7 @@
 //! DAgger). One run has one collector: its env is seeded once with the run seed and then
 //! continued across rounds, as the authors' `env.reset()` does.
 
-use crate::context::{make_env, mix_seed, sample_expert, u01, EnvContext};
+use crate::context::{mix_seed, sample_expert, u01, EnvContext, Interrupt};
 use crate::data::Dataset;
 use crate::learner::Learner;
 use crate::oracle::ExpertOracle;
@@ -27,12 +27,13 @@ pub(crate) struct Collector<'a> {
     pub env_steps: usize,
     /// Expert labels obtained along roll-outs.
     pub queries: usize,
+    interrupt: Option<Interrupt>,
 }
 
 impl<'a> Collector<'a> {
     /// The collector of run `seed`: its env after `reset(seed)`, its own sampling stream.
     pub fn new(ctx: &EnvContext, expert: &'a dyn ExpertOracle, seed: u64) -> Result<Self, IlError> {
-        let mut env = make_env(&ctx.defaults)?;
+        let mut env = ctx.make_env()?;
         env.reset(Some(seed));
         Ok(Collector {
             env,
@@ -43,6 +44,7 @@ impl<'a> Collector<'a> {
             subsample: ctx.subsample,
             env_steps: 0,
             queries: 0,
+            interrupt: ctx.interrupt.clone(),
         })
     }
 
@@ -59,6 +61,9 @@ impl<'a> Collector<'a> {
         self.obs = self.env.reset(None);
         let mut t = 0usize;
         for _ in 0..n_steps {
+            if let Some(f) = &self.interrupt {
+                f()?;
+            }
             let mut label = None;
             if t.is_multiple_of(self.subsample) {
                 let a = sample_expert(self.expert, &self.obs, &mut self.probs, &mut self.rng);

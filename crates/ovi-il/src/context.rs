@@ -9,6 +9,7 @@ use crate::IlError;
 use ovi_envs::{make_with, Action, Env};
 use rand_chacha::ChaCha8Rng;
 use rand_core::{Rng, SeedableRng};
+use std::sync::Arc;
 
 type Result<T> = std::result::Result<T, IlError>;
 
@@ -18,11 +19,75 @@ const EXPERT_LENGTH_EPISODES: usize = 200;
 /// Episodes of the greedy expert whose mean return is R_E (the authors evaluate 10).
 const EXPERT_RETURN_EPISODES: usize = 10;
 
+/// Makes a fresh environment for one use (measuring the expert, collecting, evaluating). Every
+/// use starts with `reset(Some(seed))`, so a factory may also hand back the same underlying
+/// environment each time, as long as it is not used by two runs at once.
+pub type EnvFactory = Arc<dyn Fn() -> Result<Box<dyn Env>> + Send + Sync>;
+
+/// Called from the roll-out and training loops; an `Err` stops the run with that error
+/// (Python's Ctrl-C). The CLI and sweeps set none.
+pub type Interrupt = Arc<dyn Fn() -> Result<()> + Send + Sync>;
+
+/// The protocol facts of one environment that a run needs besides the env itself: the
+/// paper's envs take them from [`env_defaults`] ([`EnvDefaults::protocol`]), other envs
+/// state them ([`Protocol::custom`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Protocol {
+    /// The env's name in records.
+    pub id: String,
+    /// Subsampling frequency f (overridden by `common.subsample`).
+    pub subsample: usize,
+    /// Zero point of the normalized return; `None`: runs report `normalized` as NaN.
+    pub r_bad: Option<f64>,
+    /// N_max: the offline dataset holds τ_E(N_max) steps; budgets N ≤ N_max.
+    pub n_max: usize,
+    /// Default SPOIL iterations, BC steps and DAgger steps per round.
+    pub spoil_iterations: usize,
+    pub bc_steps: usize,
+    pub dagger_steps: usize,
+}
+
+impl Protocol {
+    /// A protocol for an env outside the paper: f = 1, no R_bad, N_max = `n_max`, and the
+    /// authors' defaults for the other envs (SPOIL 100 iterations, BC 100 steps, DAgger 10
+    /// steps per round).
+    pub fn custom(id: &str, n_max: usize) -> Protocol {
+        Protocol {
+            id: id.to_string(),
+            subsample: 1,
+            r_bad: None,
+            n_max,
+            spoil_iterations: 100,
+            bc_steps: 100,
+            dagger_steps: 10,
+        }
+    }
+}
+
+impl EnvDefaults {
+    /// The paper's protocol for this env, with N_max = max(`n_max`, the paper's).
+    pub fn protocol(&self, n_max: Option<usize>) -> Protocol {
+        Protocol {
+            id: self.id.to_string(),
+            subsample: self.subsample,
+            r_bad: Some(self.r_bad),
+            n_max: n_max.unwrap_or(0).max(self.n_max()),
+            spoil_iterations: self.spoil_iterations,
+            bc_steps: self.bc_steps,
+            dagger_steps: self.dagger_steps,
+        }
+    }
+}
+
 /// Everything fixed per (environment, expert): measured expert statistics and the offline
 /// expert dataset, built once and shared (read-only) by every run of a sweep.
-#[derive(Clone, Debug)]
+#[derive(Clone)]
 pub struct EnvContext {
-    pub defaults: EnvDefaults,
+    pub protocol: Protocol,
+    /// Makes the env of each use (see [`EnvFactory`]).
+    pub factory: EnvFactory,
+    /// Checked from the roll-out and training loops (see [`Interrupt`]).
+    pub interrupt: Option<Interrupt>,
     pub obs_dim: usize,
     pub n_actions: usize,
     /// Subsampling frequency f in use.
@@ -76,8 +141,10 @@ fn round_half_even(x: f64) -> usize {
     v.max(0.0) as usize
 }
 
-pub(crate) fn make_env(d: &EnvDefaults) -> Result<Box<dyn Env>> {
-    Ok(make_with(d.id, d.discretize)?)
+/// The factory of a registered env (`make_with(id, discretize)`).
+pub fn registry_factory(id: &str, discretize: Option<usize>) -> EnvFactory {
+    let id = id.to_string();
+    Arc::new(move || Ok(make_with(&id, discretize)?))
 }
 
 /// One expert label: an action sampled from the expert's distribution at `obs`.
@@ -97,9 +164,19 @@ pub fn evaluate(
     d: &EnvDefaults,
     seed: u64,
     episodes: usize,
+    act: impl FnMut(&[f32]) -> Result<usize>,
+) -> Result<Vec<f64>> {
+    let mut env = make_with(d.id, d.discretize)?;
+    evaluate_env(env.as_mut(), seed, episodes, act)
+}
+
+/// [`evaluate`] on a given env.
+pub fn evaluate_env(
+    env: &mut dyn Env,
+    seed: u64,
+    episodes: usize,
     mut act: impl FnMut(&[f32]) -> Result<usize>,
 ) -> Result<Vec<f64>> {
-    let mut env = make_env(d)?;
     env.reset(Some(seed));
     let mut returns = Vec::with_capacity(episodes);
     for _ in 0..episodes {
@@ -134,7 +211,24 @@ impl EnvContext {
                 crate::PAPER_ENVS.join(", ")
             ))
         })?;
-        let mut env = make_env(&defaults)?;
+        let factory = registry_factory(defaults.id, defaults.discretize);
+        EnvContext::build_with(defaults.protocol(n_max), factory, expert, common, None, None)
+    }
+
+    /// [`EnvContext::build`] over any env: `factory` makes it, `protocol` states the facts
+    /// `env_defaults` gives the paper's envs (its `n_max` is used as is). `offline`, when
+    /// given, is the offline expert dataset (not collected; budget N uses its first
+    /// round(len·N/N_max) rows). `interrupt` is checked from every loop.
+    pub fn build_with(
+        protocol: Protocol,
+        factory: EnvFactory,
+        expert: &dyn ExpertOracle,
+        common: &CommonConfig,
+        offline: Option<Dataset>,
+        interrupt: Option<Interrupt>,
+    ) -> Result<EnvContext> {
+        let env_id = protocol.id.clone();
+        let mut env = factory()?;
         let obs_dim = env.observation_space().dim();
         let n_actions = match env.action_space() {
             ovi_envs::Space::Discrete(n) => n,
@@ -150,31 +244,60 @@ impl EnvContext {
                 expert.n_actions()
             )));
         }
-        let subsample = common.subsample.unwrap_or(defaults.subsample);
+        let subsample = common.subsample.unwrap_or(protocol.subsample);
         if subsample == 0 {
             return Err(IlError::Invalid("subsample: must be ≥ 1".into()));
         }
         if common.offline_trajectories == Some(0) {
             return Err(IlError::Invalid("offline_trajectories: must be ≥ 1".into()));
         }
-        let n_max = n_max.unwrap_or(0).max(defaults.n_max());
-        let mean_expert_len = mean_expert_length(env.as_mut(), expert)?;
-        let returns = evaluate(&defaults, 0, EXPERT_RETURN_EPISODES, |o| {
+        let n_max = protocol.n_max;
+        if n_max == 0 {
+            return Err(IlError::Invalid("n_max: must be ≥ 1".into()));
+        }
+        if let Some(d) = &offline {
+            if d.obs_dim != obs_dim || d.obs.len() != d.len() * obs_dim {
+                return Err(IlError::Invalid(format!(
+                    "offline dataset: observations of {} values, env {env_id} has {obs_dim}",
+                    d.obs_dim
+                )));
+            }
+            if let Some(a) = d.actions.iter().find(|&&a| a >= n_actions) {
+                return Err(IlError::Invalid(format!(
+                    "offline dataset: action {a} outside env {env_id}'s {n_actions} actions"
+                )));
+            }
+        }
+        let check = |_: ()| -> Result<()> { interrupt.as_ref().map_or(Ok(()), |f| f()) };
+        let mean_expert_len = mean_expert_length(env.as_mut(), expert, &check)?;
+        let mut eval_env = factory()?;
+        let returns = evaluate_env(eval_env.as_mut(), 0, EXPERT_RETURN_EPISODES, |o| {
+            check(())?;
             Ok(expert.greedy_action(o))
         })?;
+        drop(eval_env);
         let expert_return = returns.iter().sum::<f64>() / returns.len() as f64;
-        // τ_E(N_max) steps of the stochastic expert (or of `offline_trajectories` when set).
-        let steps = (common.offline_trajectories.unwrap_or(n_max) as f64 * mean_expert_len) as usize;
-        let offline = collect_offline(
-            env.as_mut(),
-            expert,
-            steps,
-            subsample,
-            common.offline_seed,
-            obs_dim,
-        )?;
+        let offline = match offline {
+            Some(d) => d,
+            None => {
+                // τ_E(N_max) steps of the stochastic expert (or of `offline_trajectories`).
+                let steps = (common.offline_trajectories.unwrap_or(n_max) as f64 * mean_expert_len) as usize;
+                collect_offline(
+                    env.as_mut(),
+                    expert,
+                    steps,
+                    subsample,
+                    common.offline_seed,
+                    obs_dim,
+                    &check,
+                )?
+            }
+        };
+        drop(env);
         Ok(EnvContext {
-            defaults,
+            protocol,
+            factory,
+            interrupt,
             obs_dim,
             n_actions,
             subsample,
@@ -183,6 +306,16 @@ impl EnvContext {
             n_max,
             offline,
         })
+    }
+
+    /// A fresh env from the context's factory.
+    pub fn make_env(&self) -> Result<Box<dyn Env>> {
+        (self.factory)()
+    }
+
+    /// Runs the interrupt hook, if any.
+    pub fn check(&self) -> Result<()> {
+        self.interrupt.as_ref().map_or(Ok(()), |f| f())
     }
 
     /// τ_E = ⌊N × mean expert episode length⌋ (authors: `int(N * mean_traj_len)`).
@@ -210,19 +343,42 @@ impl EnvContext {
         }
     }
 
-    /// (R − R_bad)/(R_E − R_bad).
+    /// (R − R_bad)/(R_E − R_bad); NaN when the protocol has no R_bad.
     pub fn normalize(&self, ret: f64) -> f64 {
-        (ret - self.defaults.r_bad) / (self.expert_return - self.defaults.r_bad)
+        match self.protocol.r_bad {
+            Some(r_bad) => (ret - r_bad) / (self.expert_return - r_bad),
+            None => f64::NAN,
+        }
+    }
+}
+
+impl std::fmt::Debug for EnvContext {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("EnvContext")
+            .field("protocol", &self.protocol)
+            .field("obs_dim", &self.obs_dim)
+            .field("n_actions", &self.n_actions)
+            .field("subsample", &self.subsample)
+            .field("mean_expert_len", &self.mean_expert_len)
+            .field("expert_return", &self.expert_return)
+            .field("n_max", &self.n_max)
+            .field("offline_len", &self.offline.len())
+            .finish_non_exhaustive()
     }
 }
 
 /// Mean length of the greedy expert's episodes after `reset(seed=0)`.
-fn mean_expert_length(env: &mut dyn Env, expert: &dyn ExpertOracle) -> Result<f64> {
+fn mean_expert_length(
+    env: &mut dyn Env,
+    expert: &dyn ExpertOracle,
+    check: &dyn Fn(()) -> Result<()>,
+) -> Result<f64> {
     env.reset(Some(0));
     let mut total_len = 0usize;
     for _ in 0..EXPERT_LENGTH_EPISODES {
         let mut obs = env.reset(None);
         loop {
+            check(())?;
             total_len += 1;
             let o = env.step_into(&Action::Discrete(expert.greedy_action(&obs)), &mut obs)?;
             if o.terminated || o.truncated {
@@ -242,6 +398,7 @@ fn collect_offline(
     subsample: usize,
     seed: u64,
     obs_dim: usize,
+    check: &dyn Fn(()) -> Result<()>,
 ) -> Result<Dataset> {
     let mut rng = ChaCha8Rng::seed_from_u64(mix_seed(seed, 0x0FF1));
     let mut probs = vec![0.0; expert.n_actions()];
@@ -250,6 +407,7 @@ fn collect_offline(
     let mut obs = env.reset(None);
     let mut t = 0usize;
     for _ in 0..steps {
+        check(())?;
         let a = sample_expert(expert, &obs, &mut probs, &mut rng);
         if t.is_multiple_of(subsample) {
             offline.push(&obs, a);

@@ -33,10 +33,12 @@ pub use config::{
     env_defaults, BcConfig, CommonConfig, DaggerConfig, EnvDefaults, IlConfig, OviConfig, PolicyStep,
     SpoilConfig, StepOrder, PAPER_ENVS,
 };
-pub use context::{evaluate, mix_seed, EnvContext};
+pub use context::{
+    evaluate, evaluate_env, mix_seed, registry_factory, EnvContext, EnvFactory, Interrupt, Protocol,
+};
 pub use data::Dataset;
 pub use oracle::{sample_probs, ExpertOracle};
-pub use run::{run, train, RunOutcome, RunSpec, MAX_WIDTH};
+pub use run::{run, train, train_and_evaluate, RunOutcome, RunSpec, MAX_WIDTH};
 
 /// Errors of `ovi-il`.
 #[derive(Debug, thiserror::Error)]
@@ -50,4 +52,7 @@ pub enum IlError {
     Config { field: String, message: String },
     #[error("{0}")]
     Invalid(String),
+    /// The run's interrupt hook stopped it (e.g. Ctrl-C in Python).
+    #[error("interrupted: {0}")]
+    Interrupted(String),
 }

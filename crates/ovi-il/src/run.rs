@@ -1,9 +1,9 @@
 //! One run: check the spec, train the chosen algorithm, evaluate its policy greedily.
 
 use crate::algo::Algo;
-use crate::algos::{self, Trained};
+use crate::algos::{self, Policy, Trained};
 use crate::config::IlConfig;
-use crate::context::{evaluate, EnvContext};
+use crate::context::{evaluate_env, EnvContext};
 use crate::oracle::ExpertOracle;
 use crate::IlError;
 
@@ -57,6 +57,7 @@ impl RunSpec {
 pub struct RunOutcome {
     /// Mean greedy return over the evaluation episodes.
     pub ret: f64,
+    /// (R − R_bad)/(R_E − R_bad); NaN when the protocol has no R_bad.
     pub normalized: f64,
     /// Expert labels obtained by interaction (learner/mixture roll-outs).
     pub expert_queries: usize,
@@ -95,12 +96,24 @@ pub fn run(
     spec: &RunSpec,
     cfg: &IlConfig,
 ) -> Result<RunOutcome, IlError> {
+    train_and_evaluate(ctx, expert, spec, cfg).map(|(_, o)| o)
+}
+
+/// [`run`], keeping the trained policy.
+pub fn train_and_evaluate(
+    ctx: &EnvContext,
+    expert: &dyn ExpertOracle,
+    spec: &RunSpec,
+    cfg: &IlConfig,
+) -> Result<(Policy, RunOutcome), IlError> {
     let mut t = train(ctx, expert, spec, cfg)?;
-    let eval_returns = evaluate(&ctx.defaults, spec.seed, cfg.common.eval_episodes, |o| {
+    let mut env = ctx.make_env()?;
+    let eval_returns = evaluate_env(env.as_mut(), spec.seed, cfg.common.eval_episodes, |o| {
+        ctx.check()?;
         t.policy.greedy_action(o)
     })?;
     let ret = eval_returns.iter().sum::<f64>() / eval_returns.len().max(1) as f64;
-    Ok(RunOutcome {
+    let outcome = RunOutcome {
         ret,
         normalized: ctx.normalize(ret),
         expert_queries: t.expert_queries,
@@ -108,5 +121,6 @@ pub fn run(
         env_steps: t.env_steps,
         dataset_size: t.dataset_size,
         eval_returns,
-    })
+    };
+    Ok((t.policy, outcome))
 }

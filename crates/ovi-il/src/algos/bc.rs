@@ -19,7 +19,7 @@ pub(crate) fn train(ctx: &EnvContext, spec: &RunSpec, cfg: &IlConfig) -> Result<
     };
     let mut learner = Learner::new(ctx, &shape, spec.seed)?;
     // Authors' code ("alg6"): 100 steps (Pendulum 1500) unless `bc.steps` is set.
-    let steps = c.steps.unwrap_or(ctx.defaults.bc_steps);
+    let steps = c.steps.unwrap_or(ctx.protocol.bc_steps);
     if !offline.is_empty() {
         learner.fit_labels(&offline, steps, false)?;
     }

@@ -31,9 +31,10 @@ pub(crate) fn train(
     let mut learner = Learner::new(ctx, &shape, spec.seed)?;
     // Authors' code: 10 Adam steps per round (CartPole 20, Pendulum 50) unless
     // `dagger.steps_per_round` is set.
-    let steps = c.steps_per_round.unwrap_or(ctx.defaults.dagger_steps);
+    let steps = c.steps_per_round.unwrap_or(ctx.protocol.dagger_steps);
     let mut aggregate = Dataset::new(ctx.obs_dim);
     for round in 1..=budget.rounds {
+        ctx.check()?;
         let expert_prob = (1.0 - c.alpha).powi(round as i32);
         collector.collect(&mut learner, budget.per_round, expert_prob, &mut aggregate)?;
         if !aggregate.is_empty() {

@@ -47,6 +47,7 @@ pub(crate) fn train(
         // iterations (authors' `L = 50`; the pseudo-code's loop runs K − 1). Authors' code:
         // the policy step fits softmax(ηQ) (`ovi.policy_step = "soft-dqn"` is line 10's SoftDQN).
         for _ in 0..c.inner_iterations {
+            ctx.check()?;
             match c.step_order {
                 // Authors' code: the Q step first (`ovi.step_order = "policy-first"` is the
                 // pseudo-code's order, lines 8–11).

@@ -19,9 +19,10 @@ pub(crate) fn train(ctx: &EnvContext, spec: &RunSpec, cfg: &IlConfig) -> Result<
     };
     let mut learner = Learner::new(ctx, &shape, spec.seed)?;
     // Authors' code ("alg5"): 100 iterations (Pendulum 200) unless `spoil.iterations` is set.
-    let iterations = c.iterations.unwrap_or(ctx.defaults.spoil_iterations);
+    let iterations = c.iterations.unwrap_or(ctx.protocol.spoil_iterations);
     if !offline.is_empty() {
         for _ in 0..iterations {
+            ctx.check()?;
             // Authors' code: Q step first, softmax policy target (`spoil.step_order`,
             // `spoil.policy_step` select the alternatives).
             match c.step_order {

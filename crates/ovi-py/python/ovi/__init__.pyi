@@ -1,0 +1,72 @@
+"""Type stubs of the `ovi` package."""
+
+import os
+from typing import Any, Callable, Dict, List, Optional, Tuple, Union
+
+import gymnasium
+import numpy as np
+
+__version__: str
+ENV_IDS: List[str]
+PAPER_ENVS: List[str]
+
+Expert = Union[None, str, "os.PathLike[str]", Any, Callable[[np.ndarray], np.ndarray]]
+Env = Union[str, gymnasium.Env]
+
+class Policy:
+    obs_shape: Tuple[int, ...]
+    action_start: int
+    @property
+    def n_actions(self) -> int: ...
+    def logits(self, observation: Any) -> np.ndarray: ...
+    def action_probs(self, observation: Any) -> np.ndarray: ...
+    def predict(
+        self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True
+    ) -> Tuple[Union[np.ndarray, np.int64], None]: ...
+    def __call__(self, observation: Any) -> np.ndarray: ...
+
+class _Learner:
+    width: int
+    n_traj: int
+    seed: int
+    r_bad: Optional[float]
+    n_max: Optional[int]
+    config: Dict[str, Dict[str, Any]]
+    policy: Optional[Policy]
+    record: Optional[Dict[str, Any]]
+    def __init__(
+        self,
+        width: int = 64,
+        n_traj: int = 10,
+        seed: int = 0,
+        *,
+        r_bad: Optional[float] = None,
+        n_max: Optional[int] = None,
+        eval_episodes: int = ...,
+        hidden_layers: int = ...,
+        subsample: Optional[int] = ...,
+        offline_trajectories: Optional[int] = ...,
+        offline_seed: int = ...,
+        **config: Any,
+    ) -> None: ...
+    def fit(self, env: Env, expert: Expert = None, *, offline: Optional[Tuple[Any, Any]] = None) -> Policy: ...
+
+class OVI(_Learner): ...
+class SPOIL(_Learner): ...
+class BC(_Learner): ...
+class DAgger(_Learner): ...
+
+class OviEnv(gymnasium.Env):
+    env_id: str
+    def __init__(self, env_id: str = "CartPole-v1", discretize: Optional[int] = None, render_mode: Optional[str] = None) -> None: ...
+    def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None) -> Tuple[np.ndarray, dict]: ...
+    def step(self, action: Any) -> Tuple[np.ndarray, float, bool, bool, dict]: ...
+
+class VecEnv(gymnasium.vector.VectorEnv):
+    def __init__(self, env_id: str, num_envs: int, discretize: Optional[int] = None) -> None: ...
+    def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None) -> Tuple[np.ndarray, dict]: ...
+    def step(self, actions: Any) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, Dict[str, Any]]: ...
+
+def evaluate(policy: Any, env: Env, n_episodes: int = 10, seed: int = 0, deterministic: bool = True) -> List[float]: ...
+def read_runs(path: Union[str, "os.PathLike[str]"]) -> Any: ...
+def register_envs() -> None: ...

@@ -1,0 +1,366 @@
+"""The learners `OVI`, `SPOIL`, `BC` and `DAgger`: `fit(env, expert)` trains in Rust and
+returns a `Policy` with Stable-Baselines3's `predict`; `.record` is the run record."""
+
+from __future__ import annotations
+
+import json
+from typing import Any, Callable, Dict, List, Optional, Tuple, Union
+
+import numpy as np
+
+from . import _bridge, _ovi
+
+_DEFAULTS: Dict[str, Dict[str, Any]] = json.loads(_ovi.default_config_json())
+_MAX_WIDTH = 4096
+
+
+def _is_int(v: Any) -> bool:
+    return isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_))
+
+
+def _check_value(dotted: str, default: Any, v: Any) -> Any:
+    """Type-checks one config value against its default's type (TypeError), returning it
+    as plain Python."""
+    if isinstance(default, str):
+        if not isinstance(v, str):
+            raise TypeError(f"{dotted} must be a str, not {type(v).__name__}")
+        return v
+    if isinstance(default, float):
+        if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, float, np.integer, np.floating)):
+            raise TypeError(f"{dotted} must be a number, not {type(v).__name__}")
+        return float(v)
+    # ints and optional ints (default None)
+    if default is None and v is None:
+        return None
+    if not _is_int(v):
+        raise TypeError(f"{dotted} must be an int{' or None' if default is None else ''}, not {type(v).__name__}")
+    if v < 0:
+        raise ValueError(f"{dotted}: {v} must be ≥ 0")
+    return int(v)
+
+
+class Policy:
+    """A trained policy network (greedy = argmax of its logits).
+
+    `predict(observation, state=None, episode_start=None, deterministic=True)` follows
+    Stable-Baselines3: it returns `(actions, None)`, one action for one observation or an
+    array of actions for a batch.
+    """
+
+    def __init__(self, native: Any, obs_shape: Tuple[int, ...], action_start: int = 0, seed: int = 0) -> None:
+        self._native = native
+        self.obs_shape: Tuple[int, ...] = tuple(obs_shape)
+        self.action_start = int(action_start)
+        self._rng = np.random.default_rng(seed)
+
+    @property
+    def n_actions(self) -> int:
+        """Number of discrete actions."""
+        return self._native.n_actions
+
+    def _batch(self, observation: Any) -> Tuple[np.ndarray, bool]:
+        obs = np.asarray(observation, dtype=np.float32)
+        d = self._native.obs_dim
+        if obs.shape == self.obs_shape or (obs.size == d and obs.ndim <= 1):
+            return np.ascontiguousarray(obs.reshape(1, d)), True
+        if obs.size % d != 0 or obs.ndim == 0:
+            raise ValueError(f"observation of shape {obs.shape}: the policy takes observations of shape {self.obs_shape}")
+        return np.ascontiguousarray(obs.reshape(-1, d)), False
+
+    def logits(self, observation: Any) -> np.ndarray:
+        """The policy's logits, `(n, n_actions)` for a batch (`(n_actions,)` for one observation)."""
+        obs, single = self._batch(observation)
+        out = self._native.logits(obs)
+        return out[0] if single else out
+
+    def action_probs(self, observation: Any) -> np.ndarray:
+        """softmax(logits): the policy's action distribution."""
+        z = self.logits(observation).astype(np.float64)
+        z = np.exp(z - z.max(axis=-1, keepdims=True))
+        return z / z.sum(axis=-1, keepdims=True)
+
+    def predict(self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True):
+        """Stable-Baselines3's signature: `(actions, None)`. Deterministic: the greedy
+        action; otherwise a sample from softmax(logits)."""
+        obs, single = self._batch(observation)
+        if deterministic:
+            acts = self._native.greedy(obs)
+        else:
+            p = self.action_probs(obs)
+            u = self._rng.random((p.shape[0], 1))
+            acts = np.minimum((p.cumsum(axis=1) <= u).sum(axis=1), p.shape[1] - 1).astype(np.int64)
+        acts = acts + self.action_start
+        return (acts[0] if single else acts), None
+
+    def __call__(self, observation: Any) -> np.ndarray:
+        """The action probabilities (so a trained policy can be an expert)."""
+        return self.action_probs(observation)
+
+
+class _Learner:
+    """Base of the four learners (see `OVI`)."""
+
+    _algo = ""
+    _section = ""
+
+    def __init__(
+        self,
+        width: int = 64,
+        n_traj: int = 10,
+        seed: int = 0,
+        *,
+        r_bad: Optional[float] = None,
+        n_max: Optional[int] = None,
+        **config: Any,
+    ) -> None:
+        name = type(self).__name__
+        for arg, v in (("width", width), ("n_traj", n_traj), ("seed", seed)):
+            if not _is_int(v):
+                raise TypeError(f"{arg} must be an int, not {type(v).__name__}")
+        if not 1 <= width <= _MAX_WIDTH:
+            raise ValueError(f"width: {width} must be in 1..={_MAX_WIDTH}")
+        if n_traj < 1:
+            raise ValueError("n_traj: must be ≥ 1")
+        if seed < 0:
+            raise ValueError(f"seed: {seed} must be ≥ 0")
+        if r_bad is not None and (isinstance(r_bad, bool) or not isinstance(r_bad, (int, float, np.integer, np.floating))):
+            raise TypeError(f"r_bad must be a number or None, not {type(r_bad).__name__}")
+        if n_max is not None:
+            if not _is_int(n_max):
+                raise TypeError(f"n_max must be an int or None, not {type(n_max).__name__}")
+            if n_max < n_traj:
+                raise ValueError(f"n_traj: {n_traj} exceeds the offline dataset's N_max {n_max}")
+        cfg: Dict[str, Dict[str, Any]] = {"common": {}, self._section: {}}
+        for k, v in config.items():
+            if k in _DEFAULTS["common"]:
+                sec = "common"
+            elif k in _DEFAULTS[self._section]:
+                sec = self._section
+            else:
+                known = sorted(set(_DEFAULTS["common"]) | set(_DEFAULTS[self._section]))
+                raise TypeError(f"{name}() got an unexpected keyword argument {k!r} (known: {', '.join(known)})")
+            cfg[sec][k] = _check_value(f"{sec}.{k}", _DEFAULTS[sec][k], v)
+        err = _ovi.check_config_json(json.dumps(cfg))
+        if err is not None:
+            raise ValueError(err)
+        self.width = int(width)
+        self.n_traj = int(n_traj)
+        self.seed = int(seed)
+        self.r_bad = None if r_bad is None else float(r_bad)
+        self.n_max = None if n_max is None else int(n_max)
+        self.config: Dict[str, Dict[str, Any]] = cfg
+        self.policy: Optional[Policy] = None
+        self.record: Optional[Dict[str, Any]] = None
+
+    def __repr__(self) -> str:
+        kw = {**self.config["common"], **self.config[self._section]}
+        extra = "".join(f", {k}={v!r}" for k, v in kw.items())
+        return f"{type(self).__name__}(width={self.width}, n_traj={self.n_traj}, seed={self.seed}{extra})"
+
+    # -- resolution of env and expert -------------------------------------------------
+
+    def _protocol(self, env_id: str, paper: Optional[dict]) -> dict:
+        if paper is not None:
+            n_max = max(paper["n_max"], self.n_traj, self.n_max or 0)
+            p = dict(paper, n_max=n_max)
+            if self.r_bad is not None:
+                p["r_bad"] = self.r_bad
+            return p
+        return {
+            "id": env_id,
+            "subsample": 1,
+            "r_bad": self.r_bad,
+            "n_max": self.n_max or self.n_traj,
+            "spoil_iterations": 100,
+            "bc_steps": 100,
+            "dagger_steps": 10,
+        }
+
+    def _env(self, env: Any):
+        """(native env spec, protocol, obs_shape, n_actions, action_start)."""
+        if isinstance(env, str):
+            from .envs import ENV_IDS
+
+            try:
+                probe = _ovi.RustEnv(env, None)
+            except ValueError:
+                raise ValueError(f"env {env!r}: unknown environment id (known: {', '.join(ENV_IDS)})") from None
+            paper = _ovi.paper_protocol(env)
+            env_id = paper["id"] if paper else probe.id
+            discretize = paper["discretize"] if paper else None
+            space = (_ovi.RustEnv(env_id, discretize)).observation_space
+            acts = (_ovi.RustEnv(env_id, discretize)).action_space
+            if acts[0] != "discrete":
+                raise ValueError(f"env {env_id}: the learners need a discrete action space")
+            return ("rust", env_id, discretize), self._protocol(env_id, paper), (len(space[1]),), int(acts[1]), 0
+        if not (hasattr(env, "reset") and hasattr(env, "step") and hasattr(env, "action_space")):
+            raise TypeError(f"env must be an ovi env id or a gymnasium.Env, not {type(env).__name__}")
+        from gymnasium import spaces
+
+        if not isinstance(env.action_space, spaces.Discrete):
+            raise TypeError(f"env: the learners need a Discrete action space, not {env.action_space}")
+        obs_space = getattr(env, "observation_space", None)
+        if not isinstance(obs_space, spaces.Box):
+            raise TypeError(f"env: the learners need a Box observation space, not {obs_space}")
+        obs_shape = tuple(obs_space.shape)
+        spec = getattr(env, "spec", None)
+        env_id = spec.id if spec is not None else type(getattr(env, "unwrapped", env)).__name__
+        paper = _ovi.paper_protocol(env_id) if env_id in _paper_ids() else None
+        obs_dim = int(np.prod(obs_shape)) if obs_shape else 1
+        native = ("python", _bridge.FlatEnv(env, int(env.action_space.start)), obs_dim, int(env.action_space.n))
+        return native, self._protocol(env_id, paper), obs_shape, int(env.action_space.n), int(env.action_space.start)
+
+    def _expert(self, expert: Any, env_id: str, obs_shape: Tuple[int, ...], n_actions: int):
+        if expert is None:
+            from .envs import ENV_IDS
+
+            if env_id in ENV_IDS:
+                return ("shipped", env_id)
+            raise ValueError(f"expert: none given and no shipped expert for env {env_id!r}")
+        if _bridge.is_path(expert):
+            return ("file", str(expert))
+        if _bridge.is_sb3_model(expert):
+            return ("python", _bridge.ExpertFn(_bridge.sb3_probs(expert), obs_shape, n_actions), n_actions)
+        if callable(expert):
+            return ("python", _bridge.ExpertFn(expert, obs_shape, n_actions), n_actions)
+        raise TypeError(
+            f"expert must be None, a path, a Stable-Baselines3 model or a callable obs -> probs, not {type(expert).__name__}"
+        )
+
+    # -- fit ---------------------------------------------------------------------------
+
+    def fit(self, env: Any, expert: Any = None, *, offline: Optional[Tuple[Any, Any]] = None) -> Policy:
+        """Trains on `env` with `expert` as the oracle; returns the policy (also `.policy`)
+        and sets `.record`.
+
+        Args:
+            env: an ovi env id (``"CartPole-v1"``: the pure-Rust path, same bits as
+                ``ovi run``) or any `gymnasium.Env` with a ``Discrete`` action space and a
+                ``Box`` observation space (observations flattened to float32). A paper env
+                (``gymnasium.make("CartPole-v1")``) gets the paper's protocol; any other env
+                gets ``subsample=1`` (unless given), N_max = ``n_max`` or ``n_traj``, and
+                ``record["normalized"]`` is None unless ``r_bad`` is given.
+                The env object is reused for every phase (each starts with ``reset(seed=…)``).
+            expert: None (the shipped expert of an ovi env), a path to an ovi expert file
+                (or an SB3 zip of a paper env), a Stable-Baselines3 model (its policy's
+                action probabilities, queried in batches), or a callable
+                ``obs_batch -> action_probs`` of shape ``(n, n_actions)``.
+            offline: ``(obs, actions)`` arrays: the offline expert dataset (not collected);
+                with ``n_max`` unset, budget ``n_traj`` uses all of it.
+
+        Raises:
+            ValueError: bad settings (messages as the CLI's), TypeError: wrong types,
+            KeyboardInterrupt: Ctrl-C during the fit; an exception raised by the env or the
+            expert is re-raised.
+        """
+        native_env, protocol, obs_shape, n_actions, start = self._env(env)
+        native_expert = self._expert(expert, protocol["id"], obs_shape, n_actions)
+        off = None
+        if offline is not None:
+            if not (isinstance(offline, (tuple, list)) and len(offline) == 2):
+                raise TypeError("offline must be a pair (obs, actions)")
+            obs = np.asarray(offline[0], dtype=np.float32)
+            acts = np.asarray(offline[1])
+            if acts.dtype.kind not in "iu":
+                raise TypeError(f"offline actions must be integers, not {acts.dtype}")
+            n = acts.shape[0] if acts.ndim else 0
+            if acts.ndim != 1 or n == 0 or obs.shape[0] != n:
+                raise ValueError(f"offline: {obs.shape[0] if obs.ndim else 0} observations but {n} actions (need n ≥ 1 of each)")
+            obs = np.ascontiguousarray(obs.reshape(n, -1))
+            off = (obs, np.ascontiguousarray(acts.astype(np.int64) - start))
+            if self.n_max is None:
+                protocol["n_max"] = self.n_traj
+        native, rec = _ovi.fit(
+            self._algo,
+            native_env,
+            native_expert,
+            self.width,
+            self.n_traj,
+            self.seed,
+            json.dumps(self.config),
+            protocol,
+            off,
+        )
+        self.record = json.loads(rec)
+        self.policy = Policy(native, obs_shape, start, self.seed)
+        return self.policy
+
+
+def _paper_ids() -> List[str]:
+    return list(_ovi.env_ids()[1])
+
+
+class OVI(_Learner):
+    """OVI (the paper's alg:approximateOVI), interactive: N rounds of learner roll-outs
+    labelled by the expert, each followed by K inner iterations of a Q step and a policy
+    step.
+
+    Args:
+        width: hidden units per layer (1..=4096). n_traj: N, the budget. seed: run seed.
+        r_bad: zero point of ``record["normalized"]`` (paper envs: the paper's value).
+        n_max: N_max of the offline dataset (default: the paper's, or ``n_traj``).
+        **config: any field of ``[common]`` (eval_episodes, hidden_layers, subsample,
+            offline_trajectories, offline_seed) or ``[ovi]`` (inner_iterations, q_steps,
+            policy_steps, eta, q_lr, policy_lr, policy_step, step_order, learner_fraction),
+            checked as the CLI checks a config file.
+    """
+
+    _algo = "ovi"
+    _section = "ovi"
+
+
+class SPOIL(_Learner):
+    """SPOIL, offline: the Q and policy steps of OVI on the offline expert dataset.
+
+    Takes ``[common]`` fields and ``[spoil]`` ones (iterations, q_steps, policy_steps, eta,
+    q_lr, policy_lr, policy_step, step_order); see `OVI` for the rest.
+    """
+
+    _algo = "spoil"
+    _section = "spoil"
+
+
+class BC(_Learner):
+    """Behavioural cloning, offline: full-batch Adam on the offline expert dataset.
+
+    Takes ``[common]`` fields and ``[bc]`` ones (steps, lr); see `OVI` for the rest.
+    """
+
+    _algo = "bc"
+    _section = "bc"
+
+
+class DAgger(_Learner):
+    """DAgger with a decaying expert mixture, interactive.
+
+    Takes ``[common]`` fields and ``[dagger]`` ones (steps_per_round, lr, alpha); see `OVI`
+    for the rest.
+    """
+
+    _algo = "dagger"
+    _section = "dagger"
+
+
+def evaluate(policy: Any, env: Any, n_episodes: int = 10, seed: int = 0, deterministic: bool = True) -> List[float]:
+    """Returns of `n_episodes` episodes of `policy` (anything with SB3's `predict`) on `env`
+    (a gymnasium.Env, or an ovi env id: ``gymnasium.make("ovi/<id>")``): one
+    `reset(seed=seed)`, then `reset()` before each episode, as the paper's evaluation (and
+    `record["eval_returns"]`) does."""
+    import gymnasium
+
+    if isinstance(env, str):
+        env = gymnasium.make(env if "/" in env or env not in _ovi.env_ids()[0] else f"ovi/{env}")
+    if not _is_int(n_episodes) or n_episodes < 1:
+        raise ValueError("n_episodes: must be an int ≥ 1")
+    returns: List[float] = []
+    env.reset(seed=seed)
+    for _ in range(n_episodes):
+        obs, _ = env.reset()
+        total, done = 0.0, False
+        while not done:
+            a, _ = policy.predict(obs, deterministic=deterministic)
+            obs, r, term, trunc, _ = env.step(int(a))
+            total += float(r)
+            done = term or trunc
+        returns.append(total)
+    return returns

@@ -1,0 +1,134 @@
+//! The cells of a report: runs aggregated into mean ± standard error per (env, algorithm,
+//! width, N), in the schema of the authors' `paper-normalized-returns.csv` — written as
+//! `report.csv` and read back from any table in that schema (`--compare`).
+
+use crate::out::stats::mean_sem;
+use crate::sweep::record::Record;
+use crate::LabError;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// One aggregated cell, in the reference CSV's schema.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CellRow {
+    pub env: String,
+    /// Paper label: OVI, SPOIL, BC, DAgger.
+    pub algorithm: String,
+    pub width: usize,
+    pub n_trajectories: usize,
+    pub seeds: usize,
+    pub mean_return: f64,
+    pub normalized_mean: f64,
+    pub normalized_sem: f64,
+}
+
+const HEADER: &str = "env,algorithm,width,n_trajectories,seeds,mean_return,normalized_mean,normalized_sem";
+
+fn paper_algo(a: &str) -> String {
+    ovi_il::Algo::parse(a)
+        .map(|a| a.paper_name().to_string())
+        .unwrap_or_else(|| a.to_string())
+}
+
+/// Mean ± SEM per (env, algorithm, width, N).
+pub fn aggregate(records: &[Record]) -> Vec<CellRow> {
+    let mut cells: BTreeMap<(String, String, usize, usize), Vec<&Record>> = BTreeMap::new();
+    for r in records {
+        cells
+            .entry((r.env.clone(), paper_algo(&r.algo), r.width, r.n_traj))
+            .or_default()
+            .push(r);
+    }
+    cells
+        .into_iter()
+        .map(|((env, algorithm, width, n), rs)| {
+            let norm: Vec<f64> = rs.iter().map(|r| r.normalized).collect();
+            let (m, s) = mean_sem(&norm);
+            CellRow {
+                env,
+                algorithm,
+                width,
+                n_trajectories: n,
+                seeds: rs.len(),
+                mean_return: rs.iter().map(|r| r.ret).sum::<f64>() / rs.len() as f64,
+                normalized_mean: m,
+                normalized_sem: s,
+            }
+        })
+        .collect()
+}
+
+pub fn to_csv(rows: &[CellRow]) -> String {
+    let mut s = format!("{HEADER}\n");
+    for r in rows {
+        s += &format!(
+            "{},{},{},{},{},{},{},{}\n",
+            r.env,
+            r.algorithm,
+            r.width,
+            r.n_trajectories,
+            r.seeds,
+            r.mean_return,
+            r.normalized_mean,
+            r.normalized_sem
+        );
+    }
+    s
+}
+
+/// Reads a table in the `paper-normalized-returns.csv` schema (columns found by name).
+pub fn read_csv(path: &Path) -> Result<Vec<CellRow>, LabError> {
+    let text = crate::out::io::read_text(path)?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or("").split(',').map(str::trim).collect();
+    let col = |name: &str| {
+        header
+            .iter()
+            .position(|h| *h == name)
+            .ok_or_else(|| LabError::Invalid(format!("{}: line 1: no column `{name}`", path.display())))
+    };
+    let (ce, ca, cw, cn, cs, cr, cm, cse) = (
+        col("env")?,
+        col("algorithm")?,
+        col("width")?,
+        col("n_trajectories")?,
+        col("seeds")?,
+        col("mean_return")?,
+        col("normalized_mean")?,
+        col("normalized_sem")?,
+    );
+    let mut rows = Vec::new();
+    for (i, line) in lines.enumerate() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let f: Vec<&str> = line.split(',').map(str::trim).collect();
+        let bad = |c: usize| {
+            LabError::Invalid(format!(
+                "{}: line {}: bad value in column `{}`",
+                path.display(),
+                i + 2,
+                header[c]
+            ))
+        };
+        let get = |c: usize| f.get(c).copied().ok_or_else(|| bad(c));
+        let num = |c: usize| get(c)?.parse::<f64>().map_err(|_| bad(c));
+        let int = |c: usize| get(c)?.parse::<usize>().map_err(|_| bad(c));
+        // "Pendulum-v1 (11 bins)" → "Pendulum-v1"; LunarLander-v2 → v3 below.
+        let env = get(ce)?.split(" (").next().unwrap_or("").to_string();
+        rows.push(CellRow {
+            env: ovi_il::env_defaults(&env)
+                .map(|d| d.id.to_string())
+                .unwrap_or(env),
+            algorithm: paper_algo(get(ca)?),
+            width: int(cw)?,
+            n_trajectories: int(cn)?,
+            seeds: int(cs)?,
+            mean_return: num(cr)?,
+            normalized_mean: num(cm)?,
+            normalized_sem: num(cse)?,
+        });
+    }
+    Ok(rows)
+}

@@ -1,0 +1,208 @@
+//! Sweep specifications (TOML): the grid to run and the one [`IlConfig`] every run uses.
+//!
+//! ```toml
+//! name = "my-sweep"
+//! envs = ["CartPole-v1", "Acrobot-v1"]
+//! algos = ["ovi", "spoil", "bc", "dagger"]
+//! widths = [2, 64]
+//! n_traj = [10]
+//! seeds = [0, 1, 2]
+//! [ovi]                      # any table of ovi_il::IlConfig: [common], [ovi], [spoil], [bc], [dagger]
+//! inner_iterations = 50
+//! [experts]                  # optional: env id → expert file (ovi expert or SB3 zip)
+//! "CartPole-v1" = "ppo_CartPole_v1.zip"
+//! ```
+//! The grid keys are read here; every other key goes to [`IlConfig`], which refuses unknown
+//! ones. [`SweepSpec::validate`] checks the grid and the config before any run.
+
+use crate::LabError;
+use ovi_il::{env_defaults, Algo, IlConfig, IlError};
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// A sweep: the grid (lists) and the hyperparameters of its runs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SweepSpec {
+    pub name: String,
+    pub envs: Vec<String>,
+    pub algos: Vec<Algo>,
+    pub widths: Vec<usize>,
+    pub n_traj: Vec<usize>,
+    pub seeds: Vec<u64>,
+    /// The `[common]`, `[ovi]`, `[spoil]`, `[bc]`, `[dagger]` tables.
+    pub config: IlConfig,
+    /// Env id → expert file; envs not listed use the default expert.
+    pub experts: BTreeMap<String, PathBuf>,
+}
+
+/// The keys of a spec file that are not [`IlConfig`] tables.
+const GRID_KEYS: [&str; 7] = ["name", "envs", "algos", "widths", "n_traj", "seeds", "experts"];
+
+/// The grid keys as written (read from the whole text, so errors keep their line).
+#[derive(Deserialize)]
+struct Grid {
+    name: String,
+    envs: Vec<String>,
+    algos: Vec<Algo>,
+    widths: Vec<usize>,
+    n_traj: Vec<usize>,
+    seeds: Vec<u64>,
+    #[serde(default)]
+    experts: BTreeMap<String, PathBuf>,
+}
+
+fn bad(field: &str, msg: impl std::fmt::Display) -> LabError {
+    LabError::Invalid(format!("sweep spec: field `{field}`: {msg}"))
+}
+
+/// A config error in the spec's words (`sweep spec: field `ovi.q_lr`: …`).
+fn config_error(e: IlError) -> LabError {
+    match e {
+        IlError::Config { field, message } => bad(&field, message),
+        e => LabError::Invalid(format!("sweep spec: {e}")),
+    }
+}
+
+impl SweepSpec {
+    /// Parses TOML; errors name the file (`origin`) and the offending key.
+    pub fn from_toml(text: &str, origin: &str) -> Result<SweepSpec, LabError> {
+        let err = |e: &dyn std::fmt::Display| LabError::Invalid(format!("{origin}: {e}"));
+        let mut table: toml::Table = toml::from_str(text).map_err(|e| err(&e))?;
+        let grid: Grid = toml::from_str(text).map_err(|e| err(&e))?;
+        let grid_key = |k: &str| GRID_KEYS.contains(&k);
+        table.retain(|k, _| !grid_key(k));
+        // toml names the table an error is in ("in `bc`").
+        let config: IlConfig = toml::Value::Table(table).try_into().map_err(|e| err(&e))?;
+        let spec = SweepSpec {
+            name: grid.name,
+            envs: grid.envs,
+            algos: grid.algos,
+            widths: grid.widths,
+            n_traj: grid.n_traj,
+            seeds: grid.seeds,
+            config,
+            experts: grid.experts,
+        };
+        spec.validate()?;
+        Ok(spec)
+    }
+
+    /// Reads a spec file; expert paths are taken relative to the file.
+    pub fn load(path: &Path) -> Result<SweepSpec, LabError> {
+        let text = crate::out::io::read_text(path)?;
+        let mut s = Self::from_toml(&text, &path.display().to_string())?;
+        let base = path.parent().unwrap_or(Path::new("."));
+        for p in s.experts.values_mut() {
+            if p.is_relative() {
+                *p = base.join(&*p);
+            }
+        }
+        Ok(s)
+    }
+
+    /// Checks the grid (names, non-empty lists, known envs, widths and N ≥ 1) and then
+    /// the config ([`IlConfig::validate`]), naming the first bad field.
+    pub fn validate(&self) -> Result<(), LabError> {
+        if self.name.trim().is_empty() {
+            return Err(bad("name", "must not be empty"));
+        }
+        for (field, empty) in [
+            ("envs", self.envs.is_empty()),
+            ("algos", self.algos.is_empty()),
+            ("widths", self.widths.is_empty()),
+            ("n_traj", self.n_traj.is_empty()),
+            ("seeds", self.seeds.is_empty()),
+        ] {
+            if empty {
+                return Err(bad(field, "must list at least one value"));
+            }
+        }
+        for e in self.envs.iter().chain(self.experts.keys()) {
+            if env_defaults(e).is_none() {
+                let known = ovi_il::PAPER_ENVS.join(", ");
+                return Err(bad("envs", format!("unknown environment {e:?} (known: {known})")));
+            }
+        }
+        if let Some(w) = self.widths.iter().find(|&&w| w == 0) {
+            return Err(bad("widths", format!("width {w} must be ≥ 1")));
+        }
+        if self.n_traj.contains(&0) {
+            return Err(bad("n_traj", "N = 0 is not a budget (must be ≥ 1)"));
+        }
+        self.config.validate().map_err(config_error)
+    }
+
+    /// Canonical env ids, deduplicated, in spec order.
+    pub fn env_ids(&self) -> Vec<String> {
+        let mut out: Vec<String> = Vec::new();
+        for e in &self.envs {
+            let id = env_defaults(e)
+                .map(|d| d.id.to_string())
+                .unwrap_or_else(|| e.clone());
+            if !out.contains(&id) {
+                out.push(id);
+            }
+        }
+        out
+    }
+
+    /// The expert file the spec names for canonical env id `env` (keys may be aliases).
+    pub fn expert_file(&self, env: &str) -> Option<&PathBuf> {
+        self.experts.get(env).or_else(|| {
+            self.experts
+                .iter()
+                .find(|(k, _)| env_defaults(k).map(|d| d.id) == Some(env))
+                .map(|(_, v)| v)
+        })
+    }
+}
+
+/// Reads a run's config file (`ovi run --config`): the TOML tables of [`IlConfig`]
+/// (unknown keys refused), checked by [`IlConfig::validate`]; errors name the file.
+pub fn read_config(path: &Path) -> Result<IlConfig, LabError> {
+    let text = crate::out::io::read_text(path)?;
+    IlConfig::from_toml(&text).map_err(|e| LabError::Invalid(format!("{}: {e}", path.display())))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const BASE: &str = "name = \"t\"\nenvs = [\"CartPole-v1\"]\nalgos = [\"ovi\", \"bc\"]\nwidths = [4]\nn_traj = [1, 2]\nseeds = [0, 1]\n";
+
+    #[test]
+    fn parses_overrides_and_plans_the_grid() {
+        let s = SweepSpec::from_toml(
+            &format!("{BASE}[ovi]\ninner_iterations = 7\npolicy_step = \"mirror-ascent\"\n"),
+            "t",
+        )
+        .unwrap();
+        assert_eq!(s.config.ovi.inner_iterations, 7);
+        assert_eq!(s.config.ovi.policy_step, ovi_il::PolicyStep::MirrorAscent);
+        assert_eq!(s.config.ovi.q_steps, 10);
+        assert_eq!(s.algos, vec![Algo::Ovi, Algo::Bc]);
+        assert_eq!(s.plan().len(), 2 * 2 * 2);
+    }
+
+    #[test]
+    fn refuses_bad_fields_naming_them() {
+        for (text, field) in [
+            (BASE.replace("CartPole-v1", "Nope-v0"), "envs"),
+            (BASE.replace("\"bc\"", "\"gail\""), "algos"),
+            (BASE.replace("[4]", "[0]"), "widths"),
+            (BASE.replace("[1, 2]", "[0]"), "n_traj"),
+            (BASE.replace("seeds = [0, 1]", "seeds = []"), "seeds"),
+            (BASE.replace("widths = [4]\n", ""), "widths"),
+            (format!("{BASE}[bc]\nstep = 3\n"), "step"),
+            (format!("{BASE}[bc]\nstep = 3\n"), "in `bc`"),
+            (format!("{BASE}extra = true\n"), "extra"),
+            (format!("{BASE}[ovi]\nq_lr = -1.0\n"), "ovi.q_lr"),
+            (format!("{BASE}[ovi]\nq_lr = \"fast\"\n"), "in `ovi.q_lr`"),
+        ] {
+            let e = SweepSpec::from_toml(&text, "t.toml").unwrap_err().to_string();
+            assert!(e.contains(field), "{field}: {e}");
+            assert!(e.contains("t.toml") || e.starts_with("sweep spec"), "{e}");
+        }
+    }
+}

@@ -19,6 +19,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
+mod lab;
 mod tabular;
 
 fn value_err(e: impl std::fmt::Display) -> PyErr {
@@ -777,6 +778,8 @@ fn _ovi(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<RustPolicy>()?;
     m.add_class::<tabular::RustMdp>()?;
     m.add_function(wrap_pyfunction!(fit, m)?)?;
+    m.add_function(wrap_pyfunction!(lab::sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(lab::reproduce, m)?)?;
     m.add_function(wrap_pyfunction!(default_config_json, m)?)?;
     m.add_function(wrap_pyfunction!(check_config_json, m)?)?;
     m.add_function(wrap_pyfunction!(env_ids, m)?)?;

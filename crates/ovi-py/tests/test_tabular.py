@@ -59,3 +59,32 @@ def test_bad_shapes_raise():
     m = tab.MDP(nu, p, r)
     with pytest.raises(ValueError):
         m.evaluate(np.ones((4, 5, 2)) / 2)
+
+
+@pytest.mark.parametrize("algo", ["bc", "dagger", "spoil", "ovi"])
+def test_run_matches_ovi_tabular_run(ovi_bin, tmp_path, algo):
+    import json
+    import subprocess
+
+    rng = np.random.default_rng(2)
+    nu, p, r = random_mdp(rng, h=3, s=4, a=2)
+    m = tab.MDP(nu, p, r)
+    expert = m.greedy_policy(m.optimal()[0])
+    q_class = np.stack([m.optimal()[0], rng.random((3, 4, 2))])
+    f = tmp_path / "mdp.json"
+    f.write_text(json.dumps({
+        "horizon": 3, "n_states": 4, "n_actions": 2, "initial": nu.tolist(), "transitions": p.tolist(),
+        "rewards": r.tolist(), "expert": expert.tolist(), "q_class": q_class.tolist(),
+    }))
+    cli = json.loads(subprocess.run(
+        [ovi_bin, "tabular", "run", "--mdp", str(f), "--algo", algo, "--seed", "7", "--tau-e", "5"],
+        check=True, capture_output=True, text=True,
+    ).stdout)
+    ours = m.run(algo, expert, seed=7, tau_e=5, q_class=q_class)
+    assert ours["policy"].tolist() == cli["policy"]
+    for k in ["j_expert", "j_out", "gap", "expert_queries", "env_steps"]:
+        assert ours[k] == cli[k], k
+    with pytest.raises(ValueError, match="unknown"):
+        m.run("nope", expert)
+    with pytest.raises(ValueError, match="tau_e"):
+        m.run(algo, expert, tau_e=0)

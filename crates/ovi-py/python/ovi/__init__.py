@@ -9,13 +9,14 @@ Quick start::
     print(learner.record["return"], ovi.evaluate(policy, env, n_episodes=5))
 
 Names: `OVI`, `SPOIL`, `BC`, `DAgger` (learners), `Policy`, `evaluate`, `VecEnv`, `OviEnv`,
-`read_runs`, `ENV_IDS`, `PAPER_ENVS`, `tabular` (exact finite MDPs from numpy arrays);
+`read_runs`, `sweep`, `reproduce`, `ENV_IDS`, `PAPER_ENVS`, `tabular` (exact finite MDPs from numpy arrays);
 `gymnasium.make("ovi/<id>")` for every built-in env.
 """
 
 from . import _ovi, tabular
 from .envs import ENV_IDS, PAPER_ENVS, OviEnv, VecEnv, register_envs
 from .learners import BC, OVI, SPOIL, DAgger, Policy, evaluate
+from .lab import reproduce, sweep
 from .results import read_runs
 
 __version__ = "0.1.0"
@@ -32,6 +33,8 @@ __all__ = [
     "ENV_IDS",
     "PAPER_ENVS",
     "tabular",
+    "sweep",
+    "reproduce",
 ]
 
 register_envs()

@@ -6,6 +6,8 @@ from typing import Any, Callable, Dict, List, Optional, Tuple, Union
 import gymnasium
 import numpy as np
 
+from . import tabular as tabular
+
 __version__: str
 ENV_IDS: List[str]
 PAPER_ENVS: List[str]
@@ -70,3 +72,13 @@ class VecEnv(gymnasium.vector.VectorEnv):
 def evaluate(policy: Any, env: Env, n_episodes: int = 10, seed: int = 0, deterministic: bool = True) -> List[float]: ...
 def read_runs(path: Union[str, "os.PathLike[str]"]) -> Any: ...
 def register_envs() -> None: ...
+def sweep(spec: Union[Dict[str, Any], str, "os.PathLike[str]"], out: Union[str, "os.PathLike[str]"], jobs: Optional[int] = None) -> Dict[str, Any]: ...
+def reproduce(
+    name: str,
+    seeds: Optional[int] = None,
+    out: Optional[Union[str, "os.PathLike[str]"]] = None,
+    full: bool = False,
+    jobs: Optional[int] = None,
+    reference: Optional[Union[str, "os.PathLike[str]"]] = None,
+) -> Dict[str, Any]: ...
+

@@ -10,7 +10,7 @@
 
 from __future__ import annotations
 
-from typing import Any, Tuple
+from typing import Any, Dict, Optional, Tuple
 
 import numpy as np
 
@@ -52,6 +52,28 @@ class MDP:
     def occupancy(self, policy: Any) -> np.ndarray:
         """State occupancies `d^π_h(s)`, shape (H, S)."""
         return self._m.occupancy(_f64(policy, "policy", 3))
+
+    def run(
+        self,
+        algo: str,
+        expert: Any,
+        seed: int = 0,
+        *,
+        k: Optional[int] = None,
+        eta: Optional[float] = None,
+        tau_e: Optional[int] = None,
+        alpha: Optional[float] = None,
+        q_class: Any = None,
+    ) -> Dict[str, Any]:
+        """Runs a tabular algorithm as ``ovi tabular run`` does (same seed stream): `algo` is
+        ovi, q-ovi, raovi, spoil, bc or dagger; `expert` the expert policy (H, S, A);
+        `q_class` the value class (M, H, S, A) for the algorithms that need one. Returns
+        ``{"policy", "j_expert", "j_out", "gap", "expert_queries", "env_steps"}``."""
+        e = _f64(expert, "expert", 3)
+        qc = None if q_class is None else _f64(q_class, "q_class", 4)
+        pi, queries, steps = self._m.run(algo, e, seed, k, eta, tau_e, alpha, qc)
+        j_e, j_o = self.expected_return(e), self.expected_return(pi)
+        return {"policy": pi, "j_expert": j_e, "j_out": j_o, "gap": j_e - j_o, "expert_queries": queries, "env_steps": steps}
 
     def greedy_policy(self, q: Any) -> np.ndarray:
         """The deterministic policy argmax_a Q (first maximum), as probabilities (H, S, A)."""

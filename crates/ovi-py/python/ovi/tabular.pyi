@@ -1,0 +1,29 @@
+"""Type stubs of `ovi.tabular`."""
+
+from typing import Any, Dict, Optional, Tuple
+
+import numpy as np
+
+class MDP:
+    def __init__(self, initial: Any, transitions: Any, rewards: Any) -> None: ...
+    @property
+    def shape(self) -> Tuple[int, int, int]: ...
+    def evaluate(self, policy: Any) -> Tuple[np.ndarray, np.ndarray]: ...
+    def optimal(self) -> Tuple[np.ndarray, np.ndarray]: ...
+    def expected_return(self, policy: Any) -> float: ...
+    def occupancy(self, policy: Any) -> np.ndarray: ...
+    def run(
+        self,
+        algo: str,
+        expert: Any,
+        seed: int = 0,
+        *,
+        k: Optional[int] = None,
+        eta: Optional[float] = None,
+        tau_e: Optional[int] = None,
+        alpha: Optional[float] = None,
+        q_class: Any = None,
+    ) -> Dict[str, Any]: ...
+    def greedy_policy(self, q: Any) -> np.ndarray: ...
+
+def evaluate(mdp: MDP, policy: Any) -> float: ...

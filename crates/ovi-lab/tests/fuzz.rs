@@ -1,0 +1,71 @@
+//! Fuzz targets for the sweep spec and run config TOML (`SweepSpec::from_toml`,
+//! `IlConfig::from_toml`): mutated valid files must give `Ok` or a typed error, never a panic,
+//! a huge allocation or a hang; an accepted spec plans without error. Cases:
+//! `OVI_FUZZ_CASES` (default below); see `tools/fuzz/mutator.rs`.
+
+#[path = "../../../tools/fuzz/mutator.rs"]
+mod mutator;
+
+use ovi_il::IlConfig;
+use ovi_lab::sweep::plan::plan;
+use ovi_lab::sweep::SweepSpec;
+
+const SPEC: &str = r#"name = "fuzz"
+envs = ["CartPole-v1", "Acrobot-v1"]
+algos = ["ovi", "spoil", "BC", "DAgger"]
+widths = [2, 64]
+n_traj = [1, 10, 37]
+seeds = [0, 1, 2]
+[common]
+eval_episodes = 3
+subsample = 5
+offline_seed = 7
+[ovi]
+inner_iterations = 50
+policy_step = "mirror-ascent"
+step_order = "policy-first"
+eta = 0.1
+[spoil]
+iterations = 100
+[bc]
+steps = 500
+lr = 1e-3
+[dagger]
+alpha = 0.1
+[experts]
+"CartPole-v1" = "expert.safetensors"
+"#;
+
+fn corpus() -> Vec<Vec<u8>> {
+    let config = SPEC[SPEC.find("[common]").unwrap()..SPEC.find("[experts]").unwrap()].to_string();
+    vec![
+        SPEC.as_bytes().to_vec(),
+        config.into_bytes(),
+        b"[ovi]\nq_lr = 0.5\n".to_vec(),
+    ]
+}
+
+#[test]
+fn fuzz_sweep_spec() {
+    let corpus = corpus();
+    mutator::run("sweep-toml", &corpus, mutator::cases(5_000), |input| {
+        let text = String::from_utf8_lossy(input);
+        if let Ok(spec) = SweepSpec::from_toml(&text, "fuzz.toml") {
+            // A valid spec plans: every run has a group, every group a context.
+            let p = plan(std::slice::from_ref(&spec)).expect("a validated spec plans");
+            assert!(p.runs.iter().all(|r| r.group < p.groups.len()));
+            assert!(p.groups.iter().all(|g| g.context < p.contexts.len()));
+        }
+    });
+}
+
+#[test]
+fn fuzz_run_config() {
+    let corpus = corpus();
+    mutator::run("config-toml", &corpus, mutator::cases(5_000), |input| {
+        let text = String::from_utf8_lossy(input);
+        if let Ok(cfg) = IlConfig::from_toml(&text) {
+            cfg.validate().expect("from_toml validates");
+        }
+    });
+}

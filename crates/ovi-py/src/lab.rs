@@ -72,7 +72,7 @@ pub fn reproduce(
     let compare = reference.as_ref().and_then(|r| r.normalized_returns());
     py.allow_threads(|| {
         let s = run_sweep(&specs, &out, &opts)?;
-        let (md, files) = ovi_lab::report::report(&out, compare.as_deref())?;
+        let (md, files) = ovi_lab::report::report(&out, None, compare.as_deref())?;
         Ok::<_, ovi_lab::LabError>((
             s.planned,
             s.skipped,

@@ -1,0 +1,242 @@
+//! The bridge: Python envs and experts seen by ovi-il (the GIL taken around each call), and
+//! ovi expert files as oracles.
+
+use super::*;
+#[allow(unused_imports)]
+use crate::envs::*;
+
+/// The first Python error raised inside a fit, and the Ctrl-C check. Once set, every env
+/// step and the interrupt hook fail, so the run unwinds and `fit` re-raises this error.
+#[derive(Default)]
+pub(crate) struct Bridge {
+    err: Mutex<Option<PyErr>>,
+    failed: AtomicBool,
+    calls: AtomicUsize,
+}
+
+impl Bridge {
+    fn fail(&self, e: PyErr) {
+        if let Ok(mut slot) = self.err.lock() {
+            if slot.is_none() {
+                *slot = Some(e);
+            }
+        }
+        self.failed.store(true, Ordering::SeqCst);
+    }
+    fn failed(&self) -> bool {
+        self.failed.load(Ordering::SeqCst)
+    }
+    pub(crate) fn take(&self) -> Option<PyErr> {
+        self.err.lock().ok().and_then(|mut s| s.take())
+    }
+    /// The interrupt hook: fails after a Python error; checks signals every 256 calls.
+    pub(crate) fn check(&self) -> Result<(), IlError> {
+        if self.failed() {
+            return Err(IlError::Interrupted("a Python error".into()));
+        }
+        if self.calls.fetch_add(1, Ordering::Relaxed) % 256 == 0 {
+            if let Err(e) = Python::with_gil(|py| py.check_signals()) {
+                self.fail(e);
+                return Err(IlError::Interrupted("a signal".into()));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A Python env through the adapter `ovi._bridge.FlatEnv` (`reset_flat(seed)` → float32
+/// vector, `step_flat(action)` → `(obs, reward, terminated, truncated)`).
+pub(crate) struct PyEnv {
+    pub(crate) obj: Py<PyAny>,
+    pub(crate) obs_dim: usize,
+    pub(crate) n_actions: usize,
+    pub(crate) bridge: Arc<Bridge>,
+}
+
+impl PyEnv {
+    fn obs_from(&self, o: &Bound<'_, PyAny>) -> PyResult<Vec<f32>> {
+        let a: PyReadonlyArray1<f32> = o.extract()?;
+        let v = a.as_slice()?.to_vec();
+        if v.len() != self.obs_dim {
+            return Err(PyValueError::new_err(format!(
+                "the env returned an observation of {} values, its observation space has {}",
+                v.len(),
+                self.obs_dim
+            )));
+        }
+        Ok(v)
+    }
+}
+
+impl Env for PyEnv {
+    fn reset(&mut self, seed: Option<u64>) -> Vec<f32> {
+        if self.bridge.failed() {
+            return vec![0.0; self.obs_dim];
+        }
+        let r = Python::with_gil(|py| {
+            let o = self.obj.bind(py).call_method1("reset_flat", (seed,))?;
+            self.obs_from(&o)
+        });
+        r.unwrap_or_else(|e| {
+            self.bridge.fail(e);
+            vec![0.0; self.obs_dim]
+        })
+    }
+
+    fn step(&mut self, action: &Action) -> Result<ovi_envs::Step, EnvError> {
+        let a = match action {
+            Action::Discrete(a) if *a < self.n_actions => *a,
+            _ => {
+                return Err(EnvError::InvalidAction {
+                    action: action.clone(),
+                    space: Space::Discrete(self.n_actions),
+                })
+            }
+        };
+        if self.bridge.failed() {
+            return Err(EnvError::Invalid("stopped by a Python error".into()));
+        }
+        let r = Python::with_gil(|py| -> PyResult<ovi_envs::Step> {
+            let t = self.obj.bind(py).call_method1("step_flat", (a,))?;
+            let (o, reward, terminated, truncated): (Bound<'_, PyAny>, f64, bool, bool) = t.extract()?;
+            Ok(ovi_envs::Step {
+                obs: self.obs_from(&o)?,
+                reward,
+                terminated,
+                truncated,
+            })
+        });
+        r.map_err(|e| {
+            self.bridge.fail(e);
+            EnvError::Invalid("stopped by a Python error".into())
+        })
+    }
+
+    fn observation_space(&self) -> Space {
+        Space::Box {
+            low: vec![f32::NEG_INFINITY; self.obs_dim],
+            high: vec![f32::INFINITY; self.obs_dim],
+        }
+    }
+
+    fn action_space(&self) -> Space {
+        Space::Discrete(self.n_actions)
+    }
+
+    fn id(&self) -> &str {
+        "python"
+    }
+}
+
+/// A Python expert: `fn(obs: float32 (n, obs_dim)) -> float32 (n, n_actions)` probabilities
+/// (the adapter `ovi._bridge.ExpertFn` reshapes and converts).
+pub(crate) struct PyExpert {
+    pub(crate) f: Py<PyAny>,
+    pub(crate) n_actions: usize,
+    pub(crate) bridge: Arc<Bridge>,
+}
+
+impl PyExpert {
+    fn call(&self, obs: &[f32], n: usize, out: &mut [f32]) {
+        if !self.bridge.failed() {
+            let r = Python::with_gil(|py| -> PyResult<()> {
+                let d = obs.len() / n.max(1);
+                let arr = PyArray1::from_slice_bound(py, obs).reshape([n, d])?;
+                let res = self.f.bind(py).call1((arr,))?;
+                let p: PyReadonlyArray2<f32> = res.extract()?;
+                if p.shape() != [n, self.n_actions] {
+                    return Err(PyValueError::new_err(format!(
+                        "the expert returned probabilities of shape {:?}, expected ({n}, {})",
+                        p.shape(),
+                        self.n_actions
+                    )));
+                }
+                out.copy_from_slice(p.as_slice()?);
+                Ok(())
+            });
+            match r {
+                Ok(()) => return,
+                Err(e) => self.bridge.fail(e),
+            }
+        }
+        // After a Python error: any valid law, the run is being stopped.
+        out.fill(1.0 / self.n_actions as f32);
+    }
+}
+
+pub(crate) fn argmax(p: &[f32]) -> usize {
+    let mut best = 0;
+    for (i, &x) in p.iter().enumerate() {
+        if x > p[best] {
+            best = i;
+        }
+    }
+    best
+}
+
+impl ExpertOracle for PyExpert {
+    fn n_actions(&self) -> usize {
+        self.n_actions
+    }
+    fn action_probs(&self, obs: &[f32], out: &mut [f32]) {
+        self.call(obs, 1, out)
+    }
+    fn greedy_action(&self, obs: &[f32]) -> usize {
+        let mut p = vec![0.0; self.n_actions];
+        self.call(obs, 1, &mut p);
+        argmax(&p)
+    }
+    fn action_probs_batch(&self, obs: &[f32], n: usize, out: &mut [f32]) {
+        if n > 0 {
+            self.call(obs, n, out)
+        }
+    }
+}
+
+/// An ovi expert (file, SB3 zip or shipped) as the learners' oracle.
+pub(crate) struct RustExpert(pub(crate) ovi_expert::Expert);
+
+impl ExpertOracle for RustExpert {
+    fn n_actions(&self) -> usize {
+        self.0.n_actions()
+    }
+    fn action_probs(&self, obs: &[f32], out: &mut [f32]) {
+        self.0.action_probs(obs, out)
+    }
+    fn greedy_action(&self, obs: &[f32]) -> usize {
+        self.0.greedy_action(obs)
+    }
+    fn action_probs_batch(&self, obs: &[f32], n: usize, out: &mut [f32]) {
+        self.0.action_probs_batch(obs, n, out)
+    }
+    fn greedy_actions_batch(&self, obs: &[f32], n: usize, out: &mut [usize]) {
+        self.0.greedy_actions_batch(obs, n, out)
+    }
+}
+
+pub(crate) fn load_rust_expert(kind: &str, arg: &str, env: &str) -> PyResult<ovi_expert::Expert> {
+    match kind {
+        "shipped" => ovi_expert::Expert::shipped(arg).map_err(value_err),
+        "file" => {
+            let path = std::path::Path::new(arg);
+            let bytes =
+                std::fs::read(path).map_err(|e| PyValueError::new_err(format!("expert {arg}: {e}")))?;
+            if bytes.starts_with(b"PK") {
+                let m = ovi_sb3::load_sb3_zip(path)
+                    .map_err(|e| PyValueError::new_err(format!("expert {arg}: {e}")))?;
+                let d = ovi_il::env_defaults(env).ok_or_else(|| {
+                    PyValueError::new_err(format!(
+                        "expert {arg}: an SB3 zip needs one of the paper's envs ({}), not {env}",
+                        ovi_il::PAPER_ENVS.join(", ")
+                    ))
+                })?;
+                ovi_expert::Expert::from_sb3(&m, d.id, d.discretize)
+                    .map_err(|e| PyValueError::new_err(format!("expert {arg}: {e}")))
+            } else {
+                ovi_expert::Expert::from_bytes(&bytes, path)
+                    .map_err(|e| PyValueError::new_err(format!("expert {arg}: {e}")))
+            }
+        }
+        _ => Err(PyValueError::new_err(format!("unknown expert kind {kind:?}"))),
+    }
+}

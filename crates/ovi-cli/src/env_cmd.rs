@@ -1,5 +1,7 @@
 //! `ovi env list | replay | bench`.
 
+use crate::limits::{u64_in, usize_in, MAX_BENCH_STEPS, MAX_BINS, MAX_NUM_ENVS};
+use crate::output;
 use anyhow::{Context, Result};
 use clap::Subcommand;
 use std::path::PathBuf;
@@ -18,18 +20,20 @@ pub enum EnvCommand {
         #[arg(long)]
         actions: PathBuf,
         /// Discretize a continuous action space into N bins (linspace(low, high, N)).
-        #[arg(long)]
+        #[arg(long, value_parser = usize_in::<1, MAX_BINS>)]
         discretize: Option<usize>,
     },
     /// Step with uniformly random actions and print {"env","steps","seconds","steps_per_sec"}.
     Bench {
         #[arg(long)]
         env: String,
-        #[arg(long, default_value_t = 1_000_000)]
+        /// Total steps over all envs (1..=10^12).
+        #[arg(long, default_value_t = 1_000_000, value_parser = u64_in::<1, MAX_BENCH_STEPS>)]
         steps: u64,
-        #[arg(long = "num-envs", default_value_t = 1)]
+        /// Parallel environments (1..=4096).
+        #[arg(long = "num-envs", default_value_t = 1, value_parser = usize_in::<1, MAX_NUM_ENVS>)]
         num_envs: usize,
-        #[arg(long)]
+        #[arg(long, value_parser = usize_in::<1, MAX_BINS>)]
         discretize: Option<usize>,
         #[arg(long, default_value_t = 0)]
         seed: u64,
@@ -39,9 +43,11 @@ pub enum EnvCommand {
 pub fn run(c: EnvCommand) -> Result<()> {
     match c {
         EnvCommand::List => {
+            let mut text = String::new();
             for id in ovi_envs::list() {
-                println!("{id}");
+                text.push_str(&format!("{id}\n"));
             }
+            output::print(&text)?;
         }
         EnvCommand::Replay {
             env,
@@ -50,15 +56,15 @@ pub fn run(c: EnvCommand) -> Result<()> {
             discretize,
         } => {
             let text = std::fs::read_to_string(&actions)
-                .with_context(|| format!("reading {}", actions.display()))?;
+                .with_context(|| format!("--actions {}", actions.display()))?;
             let lines = ovi_envs::commands::replay(&env, discretize, seed, &text)
-                .with_context(|| format!("replaying {}", actions.display()))?;
+                .with_context(|| format!("--actions {}", actions.display()))?;
             let mut out = String::new();
             for l in lines {
                 out.push_str(&l);
                 out.push('\n');
             }
-            print!("{out}");
+            output::print(&out)?;
         }
         EnvCommand::Bench {
             env,
@@ -68,7 +74,7 @@ pub fn run(c: EnvCommand) -> Result<()> {
             seed,
         } => {
             let r = ovi_envs::commands::bench(&env, discretize, steps, num_envs, seed)?;
-            println!("{}", r.to_json());
+            output::println(&r.to_json().to_string())?;
         }
     }
     Ok(())

@@ -1,10 +1,15 @@
 //! `ovi expert train | eval | import-sb3` (logic in `ovi-rl` and `ovi-expert`).
 
+use crate::limits::{
+    finite, finite_f32, u64_in, usize_in, MAX_BATCH, MAX_BINS, MAX_EPISODES, MAX_NUM_ENVS, MAX_ROLLOUT,
+    MAX_TRAIN_STEPS,
+};
+use crate::output;
 use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand};
 use ovi_expert::Expert;
 use ovi_rl::{AlgoConfig, DqnConfig, PpoConfig};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 #[derive(Subcommand)]
 pub enum ExpertCommand {
@@ -24,42 +29,42 @@ pub struct TrainArgs {
     /// ppo (default) or dqn.
     #[arg(long, default_value = "ppo")]
     algo: String,
-    /// Total environment steps (default: PPO 1,000,000; DQN 300,000).
-    #[arg(long)]
+    /// Total environment steps (default: PPO 1,000,000; DQN 300,000; at most 10^10).
+    #[arg(long, value_parser = u64_in::<1, MAX_TRAIN_STEPS>)]
     steps: Option<u64>,
     #[arg(long, default_value_t = 0)]
     seed: u64,
     /// Discretize a continuous action space into N bins.
-    #[arg(long)]
+    #[arg(long, value_parser = usize_in::<1, MAX_BINS>)]
     discretize: Option<usize>,
     #[arg(long)]
     out: PathBuf,
-    /// Deterministic evaluation episodes recorded in the file's metadata.
-    #[arg(long = "eval-episodes", default_value_t = 100)]
+    /// Deterministic evaluation episodes recorded in the file's metadata (0: none).
+    #[arg(long = "eval-episodes", default_value_t = 100, value_parser = usize_in::<0, MAX_EPISODES>)]
     eval_episodes: usize,
     /// PPO: parallel environments (default 8).
-    #[arg(long = "n-envs")]
+    #[arg(long = "n-envs", value_parser = usize_in::<1, MAX_NUM_ENVS>)]
     n_envs: Option<usize>,
     /// PPO: steps per env per rollout (default 2048).
-    #[arg(long = "n-steps")]
+    #[arg(long = "n-steps", value_parser = usize_in::<1, MAX_BATCH>)]
     n_steps: Option<usize>,
     /// PPO: epochs per rollout (default 10).
-    #[arg(long = "n-epochs")]
+    #[arg(long = "n-epochs", value_parser = usize_in::<1, MAX_BATCH>)]
     n_epochs: Option<usize>,
     /// Minibatch size (default 64).
-    #[arg(long = "batch-size")]
+    #[arg(long = "batch-size", value_parser = usize_in::<1, MAX_BATCH>)]
     batch_size: Option<usize>,
     /// Learning rate (default PPO 3e-4, DQN 1e-3).
-    #[arg(long)]
+    #[arg(long, value_parser = finite)]
     lr: Option<f64>,
     /// Discount (default 0.99).
-    #[arg(long)]
+    #[arg(long, value_parser = finite_f32)]
     gamma: Option<f32>,
     /// PPO: GAE λ (default 0.95).
-    #[arg(long = "gae-lambda")]
+    #[arg(long = "gae-lambda", value_parser = finite_f32)]
     gae_lambda: Option<f32>,
     /// PPO: entropy coefficient (default 0.01).
-    #[arg(long = "ent-coef")]
+    #[arg(long = "ent-coef", value_parser = finite_f32)]
     ent_coef: Option<f32>,
 }
 
@@ -70,9 +75,10 @@ pub struct EvalArgs {
     expert: Option<PathBuf>,
     #[arg(long)]
     env: String,
-    #[arg(long)]
+    #[arg(long, value_parser = usize_in::<1, MAX_BINS>)]
     discretize: Option<usize>,
-    #[arg(long, default_value_t = 100)]
+    /// Episodes (1..=1,000,000).
+    #[arg(long, default_value_t = 100, value_parser = usize_in::<1, MAX_EPISODES>)]
     episodes: usize,
     /// Sample actions from the expert's query law instead of taking the argmax.
     #[arg(long)]
@@ -89,12 +95,12 @@ pub struct ImportSb3Args {
     zip: PathBuf,
     #[arg(long)]
     env: String,
-    #[arg(long)]
+    #[arg(long, value_parser = usize_in::<1, MAX_BINS>)]
     discretize: Option<usize>,
     #[arg(long)]
     out: PathBuf,
     /// Deterministic evaluation episodes recorded in the metadata (0: none).
-    #[arg(long = "eval-episodes", default_value_t = 100)]
+    #[arg(long = "eval-episodes", default_value_t = 100, value_parser = usize_in::<0, MAX_EPISODES>)]
     eval_episodes: usize,
 }
 
@@ -118,6 +124,12 @@ fn algo_config(a: &TrainArgs) -> Result<AlgoConfig> {
     Ok(match a.algo.as_str() {
         "ppo" => {
             let d = PpoConfig::default();
+            let (envs, n) = (a.n_envs.unwrap_or(d.n_envs), a.n_steps.unwrap_or(d.n_steps));
+            if envs.saturating_mul(n) > MAX_ROLLOUT {
+                bail!(
+                    "--n-envs × --n-steps = {envs} × {n}: the rollout buffer must hold at most {MAX_ROLLOUT} transitions"
+                );
+            }
             AlgoConfig::Ppo(PpoConfig {
                 total_timesteps: steps.unwrap_or(d.total_timesteps),
                 seed,
@@ -133,13 +145,22 @@ fn algo_config(a: &TrainArgs) -> Result<AlgoConfig> {
             })
         }
         "dqn" => {
-            if a.n_envs.is_some()
-                || a.n_steps.is_some()
-                || a.n_epochs.is_some()
-                || a.gae_lambda.is_some()
-                || a.ent_coef.is_some()
-            {
-                bail!("--n-envs, --n-steps, --n-epochs, --gae-lambda and --ent-coef are PPO options");
+            let ppo_only: Vec<&str> = [
+                ("--n-envs", a.n_envs.is_some()),
+                ("--n-steps", a.n_steps.is_some()),
+                ("--n-epochs", a.n_epochs.is_some()),
+                ("--gae-lambda", a.gae_lambda.is_some()),
+                ("--ent-coef", a.ent_coef.is_some()),
+            ]
+            .iter()
+            .filter(|(_, g)| *g)
+            .map(|(n, _)| *n)
+            .collect();
+            if !ppo_only.is_empty() {
+                bail!(
+                    "--algo dqn: {} does not apply (PPO only); dqn takes --steps, --batch-size, --lr and --gamma",
+                    ppo_only.join(", ")
+                );
             }
             let d = DqnConfig::default();
             AlgoConfig::Dqn(DqnConfig {
@@ -155,8 +176,17 @@ fn algo_config(a: &TrainArgs) -> Result<AlgoConfig> {
     })
 }
 
+/// `--out FILE` must name a file to write, not a directory.
+fn check_out_file(out: &Path) -> Result<()> {
+    if out.is_dir() {
+        bail!("--out {}: is a directory; give a file name", out.display());
+    }
+    Ok(())
+}
+
 fn train(a: TrainArgs) -> Result<()> {
     let cfg = algo_config(&a)?;
+    check_out_file(&a.out)?;
     let TrainArgs {
         env,
         discretize,
@@ -200,7 +230,7 @@ fn eval(a: EvalArgs) -> Result<()> {
         json,
     } = a;
     let e = match &expert {
-        Some(p) => Expert::load(p).with_context(|| format!("loading {}", p.display()))?,
+        Some(p) => Expert::load(p).with_context(|| format!("--expert {}", p.display()))?,
         None => Expert::shipped(&env)?,
     };
     if e.env_id != env || (discretize.is_some() && e.discretize != discretize) {
@@ -219,9 +249,9 @@ fn eval(a: EvalArgs) -> Result<()> {
     if json {
         let mut v = r.to_json();
         v["mean_top_prob"] = serde_json::json!(r.mean_top_prob);
-        println!("{v}");
+        output::println(&v.to_string())?;
     } else {
-        println!(
+        output::println(&format!(
             "{env}: mean return {:.2} ± {:.2} (std; s.e. {:.2}) over {} episodes ({}); \
              a sampled label is the argmax with probability {:.3} (mean over visited states)",
             r.mean_return,
@@ -230,7 +260,7 @@ fn eval(a: EvalArgs) -> Result<()> {
             r.episodes,
             if stochastic { "stochastic" } else { "deterministic" },
             r.mean_top_prob
-        );
+        ))?;
     }
     Ok(())
 }
@@ -243,8 +273,10 @@ fn import_sb3(a: ImportSb3Args) -> Result<()> {
         out,
         eval_episodes,
     } = a;
-    let m = ovi_sb3::load_sb3_zip(&zip).with_context(|| format!("reading {}", zip.display()))?;
-    println!("{}", m.summary());
+    check_out_file(&out)?;
+    // The SB3 reader's errors name the file.
+    let m = ovi_sb3::load_sb3_zip(&zip)?;
+    output::println(&m.summary())?;
     let mut e =
         Expert::from_sb3(&m, &env, discretize).with_context(|| format!("converting {}", zip.display()))?;
     let name = zip
@@ -260,10 +292,10 @@ fn import_sb3(a: ImportSb3Args) -> Result<()> {
         e.metadata
             .insert("eval_std_return".into(), r.std_return.to_string());
         e.metadata.insert("eval_episodes".into(), r.episodes.to_string());
-        println!(
+        output::println(&format!(
             "deterministic eval over {} episodes: {:.2} ± {:.2}",
             r.episodes, r.mean_return, r.std_return
-        );
+        ))?;
     }
     e.save(&out)
         .with_context(|| format!("writing {}", out.display()))?;

@@ -1,5 +1,7 @@
 //! `ovi run | sweep | report` and the Gym reproductions (`size-scaling`, `gym-grid`).
 
+use crate::limits::{usize_in, MAX_N_TRAJ};
+use crate::output;
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use ovi_il::{Algo, IlConfig, RunSpec};
@@ -31,11 +33,11 @@ pub struct RunArgs {
     /// ovi, spoil, bc or dagger (any case).
     #[arg(long)]
     algo: Algo,
-    /// Hidden units per layer of the learner.
-    #[arg(long, default_value_t = 64)]
+    /// Hidden units per layer of the learner (1..=4096).
+    #[arg(long, default_value_t = 64, value_parser = usize_in::<1, { ovi_il::MAX_WIDTH }>)]
     width: usize,
-    /// N: expert trajectories (bc, spoil) or labelled rounds (ovi, dagger).
-    #[arg(long = "n-traj", default_value_t = 10)]
+    /// N: expert trajectories (bc, spoil) or labelled rounds (ovi, dagger); 1..=10,000.
+    #[arg(long = "n-traj", default_value_t = 10, value_parser = usize_in::<1, MAX_N_TRAJ>)]
     n_traj: usize,
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -124,13 +126,13 @@ pub fn run(a: RunArgs) -> Result<()> {
         // dataset, which a sweep does once per env and `wall_s` therefore excludes.
         let mut v = serde_json::to_value(rec)?;
         v["setup_s"] = serde_json::json!(setup_s);
-        println!("{v}");
+        output::println(&v.to_string())?;
     } else {
-        println!(
+        output::println(&format!(
             "{} {} width {} N {} seed {}: return {:.1} (normalized {:.3}; expert {:.1}), {} expert queries, {} offline samples, {} env steps, {:.2} s (+ {:.2} s measuring the expert and collecting the offline data)",
             algo.paper_name(), d.id, a.width, a.n_traj, a.seed, rec.ret, rec.normalized, rec.expert_return,
             rec.expert_queries, rec.offline_samples, rec.env_steps, rec.wall_s, setup_s
-        );
+        ))?;
     }
     Ok(())
 }
@@ -195,7 +197,18 @@ pub fn reproduce(
     experts: &[String],
 ) -> Result<()> {
     let mut specs = preset(name, seeds, full)?;
-    let experts = load_experts(experts)?;
+    let experts = load_experts(experts).context("--expert")?;
+    // An expert for an env the preset does not run would be silently unused.
+    let envs: Vec<&str> = specs
+        .iter()
+        .flat_map(|s| s.envs.iter().map(String::as_str))
+        .collect();
+    if let Some(env) = experts.keys().find(|e| !envs.contains(&e.as_str())) {
+        bail!(
+            "--expert: {name} does not run {env} (its envs: {})",
+            envs.join(", ")
+        );
+    }
     let reference = reference();
     // Quick runs skip envs without an available expert (with a note); --full insists.
     for note in keep_envs_with_experts(&mut specs, &experts, Some(&reference), full)? {
@@ -219,9 +232,8 @@ pub fn reproduce(
     );
     let compare = reference.normalized_returns();
     let (md, files) = ovi_lab::report::report(&out, compare.as_deref())?;
-    print!("{md}");
     for f in files {
         eprintln!("  wrote {}", f.display());
     }
-    Ok(())
+    output::print(&md)
 }

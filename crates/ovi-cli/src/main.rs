@@ -1,8 +1,9 @@
 //! `ovi`: the command-line front end. Parses flags, calls the library crates, prints.
 //! No logic lives here beyond turning flags into calls and results into output.
 
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
+use limits::{finite, usize_in, MAX_INSTANCE_SIZE, MAX_ITERATIONS, MAX_JOBS, MAX_REPETITIONS, MAX_SEEDS};
 use ovi_lab::paper::tabular::{self as synthetic, Synthetic};
 use ovi_lab::tabular::{self as tabular_cmd, InstanceParams, RunFlags};
 use ovi_tabular::Algorithm;
@@ -12,6 +13,8 @@ use std::path::PathBuf;
 mod env_cmd;
 mod expert_cmd;
 mod il_cmd;
+mod limits;
+mod output;
 
 #[derive(Parser)]
 #[command(
@@ -50,23 +53,25 @@ struct ReproduceArgs {
     /// lower-bound (fig:exp1), dagger-vs-ovi (fig:section4_experiments), offline-scaling, or all;
     /// size-scaling (fig:size_scaling) or gym-grid (fig:gym).
     experiment: String,
-    /// Base seed; every repetition derives its own stream from it.
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
-    /// Repetitions per point (default: the paper's, 500; offline-scaling 200).
+    /// lower-bound / dagger-vs-ovi / offline-scaling / all: base seed (default 0); every
+    /// repetition derives its own stream from it.
     #[arg(long)]
+    seed: Option<u64>,
+    /// lower-bound / dagger-vs-ovi / offline-scaling / all: repetitions per point (default:
+    /// the paper's, 500; offline-scaling 200).
+    #[arg(long, value_parser = usize_in::<1, MAX_REPETITIONS>)]
     repetitions: Option<usize>,
     /// Output directory (default: results/<experiment>).
     #[arg(long)]
     out: Option<PathBuf>,
     /// size-scaling / gym-grid: seeds per cell (default: quick; --full: the paper's 50).
-    #[arg(long)]
+    #[arg(long, value_parser = usize_in::<1, MAX_SEEDS>)]
     seeds: Option<usize>,
     /// size-scaling / gym-grid: the paper's full settings (all four envs, 50 seeds).
     #[arg(long)]
     full: bool,
     /// size-scaling / gym-grid: parallel runs (default: all cores).
-    #[arg(long)]
+    #[arg(long, value_parser = usize_in::<1, MAX_JOBS>)]
     jobs: Option<usize>,
     /// size-scaling / gym-grid: expert files (repeatable; ovi expert or SB3 zip).
     #[arg(long)]
@@ -82,17 +87,17 @@ enum TabularCommand {
         /// ovi, q-ovi, raovi, spoil, bc or dagger (any case).
         #[arg(long)]
         algo: Algorithm,
-        /// Iterations K per stage (dagger: rounds).
-        #[arg(long)]
+        /// Iterations K per stage (ovi, raovi, spoil; dagger: rounds; q-ovi: rounds, default τ_E).
+        #[arg(long, value_parser = usize_in::<1, MAX_ITERATIONS>)]
         k: Option<usize>,
-        /// Step size η.
-        #[arg(long)]
+        /// Step size η (ovi, q-ovi, spoil).
+        #[arg(long, value_parser = finite)]
         eta: Option<f64>,
         /// τ_E: expert queries per stage (ovi, raovi), trajectories (spoil, bc, dagger), rounds (q-ovi).
-        #[arg(long = "tau-e")]
+        #[arg(long = "tau-e", value_parser = usize_in::<1, MAX_ITERATIONS>)]
         tau_e: Option<usize>,
-        /// RAOVI's expert roll-in probability α.
-        #[arg(long)]
+        /// RAOVI's expert roll-in probability α (raovi only).
+        #[arg(long, value_parser = finite)]
         alpha: Option<f64>,
         #[arg(long, default_value_t = 0)]
         seed: u64,
@@ -112,21 +117,21 @@ enum TabularCommand {
         name: Option<String>,
         #[arg(long)]
         list: bool,
-        #[arg(long)]
+        #[arg(long, value_parser = usize_in::<0, MAX_INSTANCE_SIZE>)]
         variant: Option<usize>,
-        #[arg(long)]
+        #[arg(long, value_parser = usize_in::<0, MAX_INSTANCE_SIZE>)]
         x: Option<usize>,
-        #[arg(long)]
+        #[arg(long, value_parser = finite)]
         epsilon: Option<f64>,
-        #[arg(long)]
+        #[arg(long, value_parser = usize_in::<0, MAX_INSTANCE_SIZE>)]
         n: Option<usize>,
-        #[arg(long)]
+        #[arg(long, value_parser = usize_in::<0, MAX_INSTANCE_SIZE>)]
         horizon: Option<usize>,
-        #[arg(long)]
+        #[arg(long, value_parser = usize_in::<0, MAX_INSTANCE_SIZE>)]
         states: Option<usize>,
-        #[arg(long)]
+        #[arg(long, value_parser = usize_in::<0, MAX_INSTANCE_SIZE>)]
         actions: Option<usize>,
-        #[arg(long = "class-size")]
+        #[arg(long = "class-size", value_parser = usize_in::<0, MAX_INSTANCE_SIZE>)]
         class_size: Option<usize>,
         #[arg(long, default_value_t = 0)]
         seed: u64,
@@ -138,18 +143,59 @@ enum TabularCommand {
 fn emit(value: &serde_json::Value, out: Option<&PathBuf>) -> Result<()> {
     match out {
         Some(p) => {
+            if p.is_dir() {
+                bail!("--out {}: is a directory; give a file name", p.display());
+            }
             ovi_lab::out::io::write_atomic(p, serde_json::to_string(value)?.as_bytes())?;
             eprintln!("wrote {}", p.display());
         }
-        None => println!("{}", serde_json::to_string(value)?),
+        None => output::println(&serde_json::to_string(value)?)?,
     }
     Ok(())
 }
 
+/// Flags given that the chosen reproduction does not take, as `--name`s.
+fn given(flags: &[(&'static str, bool)]) -> Vec<&'static str> {
+    flags.iter().filter(|(_, g)| *g).map(|(n, _)| *n).collect()
+}
+
 fn reproduce(a: ReproduceArgs) -> Result<()> {
+    if let Some(out) = &a.out {
+        if out.exists() && !out.is_dir() {
+            bail!(
+                "--out {}: is a file; give a directory (it is created if missing)",
+                out.display()
+            );
+        }
+    }
     if il_cmd::is_gym_experiment(&a.experiment) {
+        let wrong = given(&[
+            ("--seed", a.seed.is_some()),
+            ("--repetitions", a.repetitions.is_some()),
+        ]);
+        if !wrong.is_empty() {
+            bail!(
+                "{} does not take {}; it takes --seeds, --full, --jobs, --expert and --out",
+                a.experiment,
+                wrong.join(", ")
+            );
+        }
         return il_cmd::reproduce(&a.experiment, a.seeds, a.full, a.out, a.jobs, &a.expert);
     }
+    let wrong = given(&[
+        ("--seeds", a.seeds.is_some()),
+        ("--full", a.full),
+        ("--jobs", a.jobs.is_some()),
+        ("--expert", !a.expert.is_empty()),
+    ]);
+    if !wrong.is_empty() && (a.experiment == "all" || Synthetic::from_name(&a.experiment).is_some()) {
+        bail!(
+            "{} does not take {}; it takes --seed, --repetitions and --out",
+            a.experiment,
+            wrong.join(", ")
+        );
+    }
+    let seed = a.seed.unwrap_or(0);
     let which: Vec<Synthetic> = if a.experiment == "all" {
         Synthetic::ALL.to_vec()
     } else {
@@ -171,7 +217,7 @@ fn reproduce(a: ReproduceArgs) -> Result<()> {
         };
         let reps = a.repetitions.unwrap_or(w.default_repetitions());
         let t = std::time::Instant::now();
-        let summary = synthetic::compute(w, a.seed, reps, progress)?;
+        let summary = synthetic::compute(w, seed, reps, progress)?;
         let secs = t.elapsed().as_secs_f64();
         let files = synthetic::write_outputs(&summary, &out)?;
         eprintln!("{}: {} repetitions per point in {secs:.2} s", w.name(), reps);
@@ -194,6 +240,7 @@ fn tabular(c: TabularCommand) -> Result<()> {
             seed,
             out,
         } => {
+            check_tabular_flags(algo, k.is_some(), eta.is_some(), tau_e.is_some(), alpha.is_some())?;
             let flags = RunFlags {
                 k,
                 eta,
@@ -219,11 +266,43 @@ fn tabular(c: TabularCommand) -> Result<()> {
             out,
         } => {
             let Some(name) = name.filter(|_| !list) else {
+                let mut text = String::new();
                 for (n, what) in tabular_cmd::INSTANCES {
-                    println!("{n:<22} {what}");
+                    text.push_str(&format!("{n:<22} {what}\n"));
                 }
-                return Ok(());
+                return output::print(&text);
             };
+            check_instance_flags(
+                &name,
+                &[
+                    ("--variant", variant.is_some()),
+                    ("--x", x.is_some()),
+                    ("--epsilon", epsilon.is_some()),
+                    ("--n", n.is_some()),
+                    ("--horizon", horizon.is_some()),
+                    ("--states", states.is_some()),
+                    ("--actions", actions.is_some()),
+                    ("--class-size", class_size.is_some()),
+                ],
+            )?;
+            if name == "random" {
+                let (h, s, a, c) = (
+                    horizon.unwrap_or(3),
+                    states.unwrap_or(5),
+                    actions.unwrap_or(2),
+                    class_size.unwrap_or(4),
+                );
+                let cells = [h, s, a, s.max(c)]
+                    .iter()
+                    .try_fold(1usize, |p, &v| p.checked_mul(v));
+                if cells.is_none_or(|c| c > limits::MAX_INSTANCE_CELLS) {
+                    bail!(
+                        "--horizon × --states × --actions × max(--states, --class-size) = {h} × {s} × {a} × {}: at most {} (the instance is dense)",
+                        s.max(c),
+                        limits::MAX_INSTANCE_CELLS
+                    );
+                }
+            }
             let params = InstanceParams {
                 variant,
                 x,
@@ -240,6 +319,55 @@ fn tabular(c: TabularCommand) -> Result<()> {
     }
 }
 
+/// Refuses an instance flag the named instance does not use (see `ovi_lab::tabular::instance`).
+fn check_instance_flags(name: &str, flags: &[(&'static str, bool)]) -> Result<()> {
+    let takes: &[&str] = match name {
+        "lower-bound" => &["--variant"],
+        "lower-bound-any-algo" | "reward-realizability" => &["--x", "--epsilon"],
+        "exbmdp" => &["--n"],
+        "suboptimal-expert" => &["--horizon", "--variant"],
+        "random" => &["--horizon", "--states", "--actions", "--class-size"],
+        _ => return Ok(()), // unknown: the library names the choices
+    };
+    let wrong: Vec<&str> = given(flags).into_iter().filter(|f| !takes.contains(f)).collect();
+    if !wrong.is_empty() {
+        bail!(
+            "instance {name}: {} does not apply; it takes {} (and --seed, --out)",
+            wrong.join(", "),
+            takes.join(", ")
+        );
+    }
+    Ok(())
+}
+
+/// Refuses a tabular parameter flag the algorithm does not use (see `Algorithm::run`), naming
+/// it and the ones the algorithm takes.
+fn check_tabular_flags(algo: Algorithm, k: bool, eta: bool, tau_e: bool, alpha: bool) -> Result<()> {
+    let takes: &[&str] = match algo {
+        Algorithm::Ovi | Algorithm::Spoil | Algorithm::QOvi => &["--k", "--eta", "--tau-e"],
+        Algorithm::Raovi => &["--k", "--tau-e", "--alpha"],
+        Algorithm::Bc => &["--tau-e"],
+        Algorithm::Dagger => &["--k", "--tau-e"],
+    };
+    let wrong: Vec<&str> = given(&[("--k", k), ("--eta", eta), ("--tau-e", tau_e), ("--alpha", alpha)])
+        .into_iter()
+        .filter(|f| !takes.contains(f))
+        .collect();
+    if !wrong.is_empty() {
+        bail!(
+            "--algo {}: {} does not apply; {} takes {}",
+            algo.name(),
+            wrong.join(", "),
+            algo.name(),
+            takes.join(", ")
+        );
+    }
+    if algo == Algorithm::QOvi && k && tau_e {
+        bail!("--algo q-ovi: --k and --tau-e both set its number of rounds; give one");
+    }
+    Ok(())
+}
+
 fn main() {
     let cli = Cli::parse();
     let r = match cli.command {
@@ -252,7 +380,10 @@ fn main() {
         Command::Expert(c) => expert_cmd::run(c),
     };
     if let Err(e) = r {
-        eprintln!("error: {e:#}");
+        if e.downcast_ref::<output::StdoutClosed>().is_some() {
+            return;
+        }
+        eprintln!("error: {}", output::one_line(&e));
         std::process::exit(1);
     }
 }

@@ -368,7 +368,27 @@ fn check_tabular_flags(algo: Algorithm, k: bool, eta: bool, tau_e: bool, alpha: 
     Ok(())
 }
 
+/// A backstop for a `print!` that bypasses [`output::print`] (in code this crate does not own):
+/// std's "failed printing to stdout: Broken pipe" panic ends the command quietly with status 0,
+/// like [`output::StdoutClosed`]; every other panic goes to the default hook.
+fn quiet_on_broken_pipe() {
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let msg = info
+            .payload()
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| info.payload().downcast_ref::<&str>().copied())
+            .unwrap_or("");
+        if msg.starts_with("failed printing to stdout") && msg.contains("Broken pipe") {
+            std::process::exit(0);
+        }
+        default(info);
+    }));
+}
+
 fn main() {
+    quiet_on_broken_pipe();
     let cli = Cli::parse();
     let r = match cli.command {
         Command::Reproduce(a) => reproduce(a),

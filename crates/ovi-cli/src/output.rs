@@ -52,18 +52,23 @@ pub fn one_line(e: &anyhow::Error) -> String {
         }
         msg.push_str(text);
     }
-    // A source excerpt ("  |", "2 | a =", "  |    ^") is dropped; the position is in the
-    // line above it ("at line 2, column 3").
-    let excerpt = |l: &str| {
+    // A source excerpt ("  |", "2 | a =", "  |    ^") keeps only its quoted source line
+    // (it names the key); the position is in the line above it ("at line 2, column 3").
+    let mut parts: Vec<String> = Vec::new();
+    for l in msg.lines() {
         let rest = l.trim_start_matches(|c: char| c.is_ascii_digit() || c == ' ');
-        rest.starts_with('|')
-    };
-    let parts: Vec<&str> = msg
-        .lines()
-        .filter(|l| !excerpt(l))
-        .map(|l| l.trim().trim_end_matches(':'))
-        .filter(|l| !l.is_empty())
-        .collect();
+        if let Some(src) = rest.strip_prefix('|') {
+            let numbered = l.trim_start().starts_with(|c: char| c.is_ascii_digit());
+            if numbered && !src.trim().is_empty() {
+                parts.push(format!("`{}`", src.trim()));
+            }
+            continue;
+        }
+        let l = l.trim().trim_end_matches(':');
+        if !l.is_empty() {
+            parts.push(l.to_string());
+        }
+    }
     // "expert a.bin: a.bin: bad header" (a message quoting its cause's path, which repeats
     // it): a part that the part before it ends with is dropped.
     let mut kept: Vec<&str> = Vec::new();
@@ -115,7 +120,7 @@ mod tests {
         );
         assert_eq!(
             one_line(&e),
-            "x.toml: TOML parse error at line 2, column 3: expected value"
+            "x.toml: TOML parse error at line 2, column 3: `a =`: expected value"
         );
     }
 }

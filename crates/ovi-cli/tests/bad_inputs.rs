@@ -1,8 +1,8 @@
 //! Nothing a user types crashes or is silently ignored (issue 13, item 5): the `ovi` binary
 //! over a list of bad inputs (flags, values, sizes, missing / garbage / truncated files).
 //!
-//! Each case must exit with a non-zero status that is not a panic (101), an abort (134) or a
-//! signal (a core dump, 139), and print to stderr exactly one message line, starting with
+//! Each case must exit with a non-zero status (1 for ovi's errors, 2 for clap's usage errors)
+//! that is not a panic (101), an abort (134) or a signal (a core dump, 139), and print to stderr exactly one message line, starting with
 //! `error:`, with no "panicked" or "RUST_BACKTRACE". Two kinds of message:
 //! - ovi's own errors are one line: `error: <what>: <why>` (causes joined, no repeats).
 //! - clap's parse errors (unknown flag, bad value, missing argument) are one `error:` line
@@ -120,6 +120,7 @@ struct Files {
     a_file: PathBuf,
     a_dir: PathBuf,
     mountain_car: PathBuf,
+    valid_spec: PathBuf,
 }
 
 fn files() -> Files {
@@ -182,6 +183,10 @@ fn files() -> Files {
         sweep_unknown_key: w(
             "unknown.toml",
             b"name = \"t\"\nenvs = [\"CartPole-v1\"]\nalgos = [\"bc\"]\nwidths = [4]\nn_traj = [1]\nseeds = [0]\nbogus = 1\n",
+        ),
+        valid_spec: w(
+            "valid.toml",
+            b"name = \"t\"\nenvs = [\"CartPole-v1\"]\nalgos = [\"bc\"]\nwidths = [4]\nn_traj = [1]\nseeds = [0, 1]\n",
         ),
         config_bad: w("config.toml", b"[bc]\nsteps = \"many\"\n"),
         actions_bad: w("actions.txt", b"0\n1\nleft\n"),
@@ -308,6 +313,14 @@ fn a_closed_stdout_ends_quietly() {
             "bc".into(),
         ],
         vec!["--help".into()],
+        // `print!` outside this crate's output helper: caught by main's broken-pipe backstop.
+        vec![
+            "sweep".into(),
+            "slurm".into(),
+            p(&f.valid_spec),
+            "--out".into(),
+            p(&f.a_dir),
+        ],
     ];
     for args in runs {
         let mut child = ovi()

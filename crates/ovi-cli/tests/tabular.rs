@@ -213,7 +213,9 @@ fn bad_input_is_an_error_not_a_panic() {
         .args(["reproduce", "lower-bound", "--repetitions", "0"])
         .output()
         .unwrap();
-    assert_eq!(o.status.code(), Some(1));
+    // Refused at parse time, naming the flag (a usage error: exit code 2).
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--repetitions"));
     // q_class missing for ovi
     let mdp = t.path().join("m.json");
     std::fs::write(

@@ -83,7 +83,8 @@ fn check(c: &Case, failures: &mut Vec<String>) {
     if let Some(e) = errors.first() {
         println!("{:<32} {e}", c.what); // the messages, for `--nocapture`
                                         // A clap error may name the flag in its usage block ("required: --mdp <MDP>").
-        if !e.contains(c.mentions) && !(others.is_empty() && stderr.contains(c.mentions)) {
+        let named = e.contains(c.mentions) || (others.is_empty() && stderr.contains(c.mentions));
+        if !named {
             bad.push(format!("does not mention {:?}", c.mentions));
         }
         // "X: X": a message whose cause is printed twice.

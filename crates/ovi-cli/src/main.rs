@@ -76,6 +76,10 @@ struct ReproduceArgs {
     /// size-scaling / gym-grid: expert files (repeatable; ovi expert or SB3 zip).
     #[arg(long)]
     expert: Vec<String>,
+    /// size-scaling / gym-grid: remove the records already in --out first (they were made
+    /// with other settings).
+    #[arg(long)]
+    force_new: bool,
 }
 
 #[derive(Subcommand)]
@@ -175,18 +179,27 @@ fn reproduce(a: ReproduceArgs) -> Result<()> {
         ]);
         if !wrong.is_empty() {
             bail!(
-                "{} does not take {}; it takes --seeds, --full, --jobs, --expert and --out",
+                "{} does not take {}; it takes --seeds, --full, --jobs, --expert, --force-new and --out",
                 a.experiment,
                 wrong.join(", ")
             );
         }
-        return il_cmd::reproduce(&a.experiment, a.seeds, a.full, a.out, a.jobs, &a.expert);
+        let opts = il_cmd::ReproduceOptions {
+            seeds: a.seeds,
+            full: a.full,
+            out: a.out,
+            jobs: a.jobs,
+            experts: a.expert,
+            force_new: a.force_new,
+        };
+        return il_cmd::reproduce(&a.experiment, opts);
     }
     let wrong = given(&[
         ("--seeds", a.seeds.is_some()),
         ("--full", a.full),
         ("--jobs", a.jobs.is_some()),
         ("--expert", !a.expert.is_empty()),
+        ("--force-new", a.force_new),
     ]);
     if !wrong.is_empty() && (a.experiment == "all" || Synthetic::from_name(&a.experiment).is_some()) {
         bail!(

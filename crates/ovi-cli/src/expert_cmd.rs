@@ -158,7 +158,7 @@ fn algo_config(a: &TrainArgs) -> Result<AlgoConfig> {
             .collect();
             if !ppo_only.is_empty() {
                 bail!(
-                    "--algo dqn: {} does not apply (PPO only); dqn takes --steps, --batch-size, --lr and --gamma",
+                    "--algo dqn does not take {} (PPO only); it takes --steps, --batch-size, --lr and --gamma",
                     ppo_only.join(", ")
                 );
             }

@@ -23,10 +23,11 @@ pub const MAX_BINS: usize = 1024;
 pub const MAX_JOBS: usize = 1024;
 /// `reproduce --seeds`.
 pub const MAX_SEEDS: usize = 10_000;
-/// `reproduce --repetitions` (tabular reproductions).
-pub const MAX_REPETITIONS: usize = 10_000_000;
-/// `tabular run --k` and `--tau-e`.
-pub const MAX_ITERATIONS: usize = 100_000_000;
+/// `reproduce --repetitions` (tabular reproductions; the paper's is 500).
+pub const MAX_REPETITIONS: usize = 1_000_000;
+/// `tabular run --k` and `--tau-e` (the defaults are 10 to 500): τ_E demonstrations are held in
+/// memory, H pairs each, so 10^6 keeps them within a few hundred MB.
+pub const MAX_ITERATIONS: usize = 1_000_000;
 /// `tabular instance` sizes (`--states`, `--actions`, `--horizon`, `--n`, `--x`,
 /// `--class-size`, `--variant`): an instance is dense, H × S × A × S floats.
 pub const MAX_INSTANCE_SIZE: usize = 10_000;

@@ -345,7 +345,7 @@ fn check_instance_flags(name: &str, flags: &[(&'static str, bool)]) -> Result<()
     let wrong: Vec<&str> = given(flags).into_iter().filter(|f| !takes.contains(f)).collect();
     if !wrong.is_empty() {
         bail!(
-            "instance {name}: {} does not apply; it takes {} (and --seed, --out)",
+            "instance {name} does not take {}; it takes {} (and --seed, --out)",
             wrong.join(", "),
             takes.join(", ")
         );
@@ -368,10 +368,9 @@ fn check_tabular_flags(algo: Algorithm, k: bool, eta: bool, tau_e: bool, alpha: 
         .collect();
     if !wrong.is_empty() {
         bail!(
-            "--algo {}: {} does not apply; {} takes {}",
+            "--algo {} does not take {}; it takes {}",
             algo.name(),
             wrong.join(", "),
-            algo.name(),
             takes.join(", ")
         );
     }

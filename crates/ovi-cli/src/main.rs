@@ -39,7 +39,7 @@ enum Command {
     Env(env_cmd::EnvCommand),
     /// Train one imitation learner (ovi, spoil, bc, dagger) on a Gym env and print its record.
     Run(il_cmd::RunArgs),
-    /// Run a sweep spec (TOML) in parallel, resumable; `ovi sweep slurm SPEC` prints a Slurm script.
+    /// Run a sweep spec (TOML) in parallel, resumable; `ovi sweep slurm SPEC` writes Slurm scripts.
     Sweep(il_cmd::SweepArgs),
     /// Aggregate a sweep directory: CSV/JSON, figures, markdown table (--compare CSV).
     Report(il_cmd::ReportArgs),
@@ -76,6 +76,9 @@ struct ReproduceArgs {
     /// size-scaling / gym-grid: expert files (repeatable; ovi expert or SB3 zip).
     #[arg(long)]
     expert: Vec<String>,
+    /// No progress bar or progress lines.
+    #[arg(long, short)]
+    quiet: bool,
     /// size-scaling / gym-grid: remove the records already in --out first (they were made
     /// with other settings).
     #[arg(long)]
@@ -191,6 +194,7 @@ fn reproduce(a: ReproduceArgs) -> Result<()> {
             jobs: a.jobs,
             experts: a.expert,
             force_new: a.force_new,
+            quiet: a.quiet,
         };
         return il_cmd::reproduce(&a.experiment, opts);
     }
@@ -221,7 +225,7 @@ fn reproduce(a: ReproduceArgs) -> Result<()> {
             )
         })?]
     };
-    let progress = std::io::stderr().is_terminal();
+    let progress = !a.quiet && std::io::stderr().is_terminal();
     for w in which {
         let out = match (&a.out, a.experiment.as_str()) {
             (Some(o), "all") => o.join(w.name()),

@@ -7,10 +7,10 @@ use crate::reference::Reference;
 use crate::sweep::lock::DirLock;
 use crate::sweep::manifest::{self, sha256_hex, Manifest, PlannedCell, Settings};
 use crate::sweep::plan::{self, Plan, PlannedRun};
+use crate::sweep::progress::Progress;
 use crate::sweep::record::{load_records, record_files, Record, RecordWriter};
 use crate::sweep::spec::SweepSpec;
 use crate::LabError;
-use indicatif::{ProgressBar, ProgressStyle};
 use ovi_il::{EnvContext, IlConfig, IlError, RunSpec};
 use rayon::prelude::*;
 use rayon::ThreadPool;
@@ -191,7 +191,11 @@ pub fn run_sweep(specs: &[SweepSpec], out: &Path, opts: &SweepOptions) -> Result
     }
     write_manifest(out, specs, &plan, &settings, opts.shard)?;
     let writer = RecordWriter::append(&summary.records_path)?;
-    let pb = progress_bar(opts.progress, pending.len(), specs);
+    let pb = Progress::new(
+        opts.progress,
+        pending.len(),
+        specs.first().map_or("", |s| &s.name),
+    );
     let job = SweepJob {
         plan: &plan,
         hashes: &hashes,
@@ -372,20 +376,6 @@ fn build_contexts(
     used.into_iter().zip(contexts).map(|(i, c)| Ok((i, c?))).collect()
 }
 
-fn progress_bar(show: bool, len: usize, specs: &[SweepSpec]) -> ProgressBar {
-    if !show {
-        return ProgressBar::hidden();
-    }
-    let pb = ProgressBar::new(len as u64);
-    if let Ok(style) =
-        ProgressStyle::with_template("{prefix} [{bar:40}] {pos}/{len} runs, {elapsed} elapsed, ETA {eta}")
-    {
-        pb.set_style(style);
-    }
-    pb.set_prefix(specs.first().map(|s| s.name.clone()).unwrap_or_default());
-    pb
-}
-
 /// What the parallel run loop shares.
 struct SweepJob<'a> {
     plan: &'a Plan,
@@ -393,7 +383,7 @@ struct SweepJob<'a> {
     contexts: &'a BTreeMap<usize, EnvContext>,
     experts: &'a BTreeMap<String, SweepExpert>,
     writer: &'a RecordWriter,
-    pb: &'a ProgressBar,
+    pb: &'a Progress,
 }
 
 impl SweepJob<'_> {

@@ -248,13 +248,13 @@ fn slurm(a: SlurmArgs) -> Result<()> {
         f.logs.display()
     );
     eprintln!("submit the array, then the report after it:");
-    print!("{}", f.submit_commands());
+    output::print(&f.submit_commands())?;
     Ok(())
 }
 
 pub fn report(a: ReportArgs) -> Result<()> {
     let (md, files) = ovi_lab::report::report(&a.dir, a.out.as_deref(), a.compare.as_deref())?;
-    print!("{md}");
+    output::print(&md)?;
     for f in files {
         eprintln!("  wrote {}", f.display());
     }

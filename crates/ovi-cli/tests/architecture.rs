@@ -44,6 +44,21 @@ const ALLOWED: &[(&str, &[&str])] = &[
             "ovi-il",
         ],
     ),
+    // The Python front (its own workspace, excluded from the root one so that `cargo test`
+    // needs no Python) may call any library, as the CLI does.
+    (
+        "ovi-py",
+        &[
+            "ovi-tabular",
+            "ovi-envs",
+            "ovi-sb3",
+            "ovi-nn",
+            "ovi-expert",
+            "ovi-rl",
+            "ovi-il",
+            "ovi-lab",
+        ],
+    ),
     // The CLI may call any library.
     (
         "ovi-cli",
@@ -76,10 +91,16 @@ struct Crate {
 }
 
 /// The workspace's crates from `cargo metadata --no-deps`, with their dependencies on each
-/// other (normal and build dependencies together, dev-dependencies apart).
+/// other (normal and build dependencies together, dev-dependencies apart), and the Python
+/// front `crates/ovi-py`, a workspace of its own.
 fn workspace() -> BTreeMap<String, Crate> {
+    let mut crates = metadata(&root().join("Cargo.toml"));
+    crates.extend(metadata(&root().join("crates/ovi-py/Cargo.toml")));
+    crates
+}
+
+fn metadata(manifest: &Path) -> BTreeMap<String, Crate> {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let manifest = root().join("Cargo.toml");
     let out = std::process::Command::new(&cargo)
         .args([
             "metadata",
@@ -88,7 +109,7 @@ fn workspace() -> BTreeMap<String, Crate> {
             "--no-deps",
             "--manifest-path",
         ])
-        .arg(&manifest)
+        .arg(manifest)
         .output()
         .unwrap_or_else(|e| panic!("cannot run {cargo} metadata: {e}"));
     assert!(

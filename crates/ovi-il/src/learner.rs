@@ -3,7 +3,7 @@
 //! labels of BC and DAgger. Networks are the authors': `hidden_layers` tanh layers of `width`
 //! units, PyTorch's default init, Adam, full-batch steps.
 
-use crate::config::PolicyStep;
+use crate::config::{PolicyStep, StepOrder};
 use crate::context::{mix_seed, EnvContext};
 use crate::data::Dataset;
 use crate::IlError;
@@ -30,6 +30,15 @@ pub(crate) struct Learner {
 
 fn no_q_network() -> IlError {
     IlError::Invalid("the Q step needs a learner built with a Q network".into())
+}
+
+/// The settings of one inner iteration (OVI's and SPOIL's config tables).
+pub(crate) struct InnerSteps {
+    pub q_steps: usize,
+    pub policy_steps: usize,
+    pub eta: f32,
+    pub policy_step: PolicyStep,
+    pub order: StepOrder,
 }
 
 /// The network shape and optimizer settings of one learner.
@@ -149,6 +158,22 @@ impl Learner {
             }
         }
         Ok(())
+    }
+
+    /// One inner iteration of OVI and SPOIL on `data`: the Q step and the policy step, in
+    /// `s.order`.
+    pub fn inner_iteration(&mut self, data: &Dataset, s: &InnerSteps) -> Result<()> {
+        match s.order {
+            StepOrder::QFirst => {
+                self.q_step(data, s.q_steps)?;
+                self.policy_step(data, s.policy_steps, s.eta, s.policy_step)
+            }
+            StepOrder::PolicyFirst => {
+                self.refresh_policy_logits(data)?;
+                self.policy_step(data, s.policy_steps, s.eta, s.policy_step)?;
+                self.q_step(data, s.q_steps)
+            }
+        }
     }
 
     /// Fits the policy to the expert's labels (BC, DAgger): `steps` full-batch Adam steps of

@@ -193,27 +193,6 @@ impl ExpertOracle for PyExpert {
     }
 }
 
-/// An ovi expert (file, SB3 zip or shipped) as the learners' oracle.
-pub(crate) struct RustExpert(pub(crate) ovi_expert::Expert);
-
-impl ExpertOracle for RustExpert {
-    fn n_actions(&self) -> usize {
-        self.0.n_actions()
-    }
-    fn action_probs(&self, obs: &[f32], out: &mut [f32]) {
-        self.0.action_probs(obs, out)
-    }
-    fn greedy_action(&self, obs: &[f32]) -> usize {
-        self.0.greedy_action(obs)
-    }
-    fn action_probs_batch(&self, obs: &[f32], n: usize, out: &mut [f32]) {
-        self.0.action_probs_batch(obs, n, out)
-    }
-    fn greedy_actions_batch(&self, obs: &[f32], n: usize, out: &mut [usize]) {
-        self.0.greedy_actions_batch(obs, n, out)
-    }
-}
-
 pub(crate) fn load_rust_expert(kind: &str, arg: &str, env: &str) -> PyResult<ovi_expert::Expert> {
     match kind {
         "shipped" => ovi_expert::Expert::shipped(arg).map_err(value_err),

@@ -192,7 +192,7 @@ pub(crate) fn fit(
         }
         k => {
             let arg: String = expert.get_item(1)?.extract()?;
-            Box::new(RustExpert(load_rust_expert(k, &arg, &protocol.id)?))
+            Box::new(ovi_lab::expert::ExpertAdapter(load_rust_expert(k, &arg, &protocol.id)?))
         }
     };
     let offline = match offline {

@@ -4,10 +4,10 @@
 
 use super::{Policy, Trained};
 use crate::collect::Collector;
-use crate::config::{IlConfig, StepOrder};
+use crate::config::IlConfig;
 use crate::context::EnvContext;
 use crate::data::Dataset;
-use crate::learner::{Learner, LearnerShape};
+use crate::learner::{InnerSteps, Learner, LearnerShape};
 use crate::oracle::ExpertOracle;
 use crate::{IlError, RunSpec};
 
@@ -34,6 +34,13 @@ pub(crate) fn train(
     // learner trajectories only: `ovi.learner_fraction = 1`).
     let learner_steps = (budget.per_round as f64 * c.learner_fraction).floor() as usize;
     let expert_draws = budget.per_round - learner_steps;
+    let steps = InnerSteps {
+        q_steps: c.q_steps,
+        policy_steps: c.policy_steps,
+        eta: c.eta,
+        policy_step: c.policy_step,
+        order: c.step_order,
+    };
     let mut aggregate = Dataset::new(ctx.obs_dim);
     let mut offline_samples = 0;
     for _round in 0..budget.rounds {
@@ -45,22 +52,12 @@ pub(crate) fn train(
         }
         // Warm start: both networks carry over from the previous round (line 6). K inner
         // iterations (authors' `L = 50`; the pseudo-code's loop runs K − 1). Authors' code:
-        // the policy step fits softmax(ηQ) (`ovi.policy_step = "soft-dqn"` is line 10's SoftDQN).
+        // the Q step first (`ovi.step_order = "policy-first"` is the pseudo-code's order,
+        // lines 8–11), and the policy step fits softmax(ηQ) (`ovi.policy_step = "soft-dqn"`
+        // is line 10's SoftDQN).
         for _ in 0..c.inner_iterations {
             ctx.check()?;
-            match c.step_order {
-                // Authors' code: the Q step first (`ovi.step_order = "policy-first"` is the
-                // pseudo-code's order, lines 8–11).
-                StepOrder::QFirst => {
-                    learner.q_step(&aggregate, c.q_steps)?;
-                    learner.policy_step(&aggregate, c.policy_steps, c.eta, c.policy_step)?;
-                }
-                StepOrder::PolicyFirst => {
-                    learner.refresh_policy_logits(&aggregate)?;
-                    learner.policy_step(&aggregate, c.policy_steps, c.eta, c.policy_step)?;
-                    learner.q_step(&aggregate, c.q_steps)?;
-                }
-            }
+            learner.inner_iteration(&aggregate, &steps)?;
         }
     }
     // Output the last policy (line 14).

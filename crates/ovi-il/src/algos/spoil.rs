@@ -2,9 +2,9 @@
 //! step iterated on the offline expert data alone — no interaction, no rounds.
 
 use super::{Policy, Trained};
-use crate::config::{IlConfig, StepOrder};
+use crate::config::IlConfig;
 use crate::context::EnvContext;
-use crate::learner::{Learner, LearnerShape};
+use crate::learner::{InnerSteps, Learner, LearnerShape};
 use crate::{IlError, RunSpec};
 
 pub(crate) fn train(ctx: &EnvContext, spec: &RunSpec, cfg: &IlConfig) -> Result<Trained, IlError> {
@@ -20,22 +20,19 @@ pub(crate) fn train(ctx: &EnvContext, spec: &RunSpec, cfg: &IlConfig) -> Result<
     let mut learner = Learner::new(ctx, &shape, spec.seed)?;
     // Authors' code ("alg5"): 100 iterations (Pendulum 200) unless `spoil.iterations` is set.
     let iterations = c.iterations.unwrap_or(ctx.protocol.spoil_iterations);
+    // Authors' code: Q step first, softmax policy target (`spoil.step_order`,
+    // `spoil.policy_step` select the alternatives).
+    let steps = InnerSteps {
+        q_steps: c.q_steps,
+        policy_steps: c.policy_steps,
+        eta: c.eta,
+        policy_step: c.policy_step,
+        order: c.step_order,
+    };
     if !offline.is_empty() {
         for _ in 0..iterations {
             ctx.check()?;
-            // Authors' code: Q step first, softmax policy target (`spoil.step_order`,
-            // `spoil.policy_step` select the alternatives).
-            match c.step_order {
-                StepOrder::QFirst => {
-                    learner.q_step(&offline, c.q_steps)?;
-                    learner.policy_step(&offline, c.policy_steps, c.eta, c.policy_step)?;
-                }
-                StepOrder::PolicyFirst => {
-                    learner.refresh_policy_logits(&offline)?;
-                    learner.policy_step(&offline, c.policy_steps, c.eta, c.policy_step)?;
-                    learner.q_step(&offline, c.q_steps)?;
-                }
-            }
+            learner.inner_iteration(&offline, &steps)?;
         }
     }
     Ok(Trained {

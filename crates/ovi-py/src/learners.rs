@@ -4,6 +4,7 @@
 use super::*;
 #[allow(unused_imports)]
 use crate::{bridge::*, envs::*};
+use ovi_lab::sweep::manifest::{sha256_hex, Settings};
 
 /// A trained policy network (`ovi.Policy` wraps it with SB3's `predict`).
 #[pyclass(module = "ovi._ovi")]
@@ -129,7 +130,8 @@ pub(crate) struct ProtocolArgs {
 /// One fit. `env` is `("rust", id, discretize)` or `("python", FlatEnv, obs_dim, n_actions)`;
 /// `expert` is `("shipped", id)`, `("file", path)` or `("python", ExpertFn)`; `offline` is
 /// `(obs (n, obs_dim) float32, actions (n,) int64)` or None. Returns the policy and the
-/// run record as JSON (the fields of `ovi run --json`).
+/// run record as JSON (the fields of `ovi run --json`; `settings` is null when the run's
+/// settings cannot be hashed: a Python expert, or offline arrays).
 #[pyfunction]
 #[pyo3(signature = (algo, env, expert, width, n_traj, seed, config_json, protocol, offline=None))]
 #[allow(clippy::too_many_arguments)]
@@ -180,6 +182,8 @@ pub(crate) fn fit(
         k => return Err(PyValueError::new_err(format!("unknown env kind {k:?}"))),
     };
     let ekind: String = expert.get_item(0)?.extract()?;
+    // (source, content hash) of an ovi expert, for the record's settings hash.
+    let mut expert_id: Option<(String, String)> = None;
     let oracle: Box<dyn ExpertOracle + Send> = match ekind.as_str() {
         "python" => {
             let f: Py<PyAny> = expert.get_item(1)?.unbind();
@@ -192,9 +196,17 @@ pub(crate) fn fit(
         }
         k => {
             let arg: String = expert.get_item(1)?.extract()?;
-            Box::new(ovi_lab::expert::ExpertAdapter(load_rust_expert(k, &arg, &protocol.id)?))
+            let e = load_rust_expert(k, &arg, &protocol.id)?;
+            let source = if k == "shipped" {
+                "shipped".to_string()
+            } else {
+                arg
+            };
+            expert_id = Some((source, sha256_hex(&e.content_bytes())));
+            Box::new(ovi_lab::expert::ExpertAdapter(e))
         }
     };
+    let hashable = expert_id.is_some() && offline.is_none();
     let offline = match offline {
         None => None,
         Some((obs, actions)) => {
@@ -259,6 +271,22 @@ pub(crate) fn fit(
         return Err(e);
     }
     let (ctx, trained, o, setup_s, wall_s) = result.map_err(il_err)?;
+    // The settings hash `ovi run` records, when the settings can be named: a paper env with
+    // an ovi expert (file or shipped) and no offline arrays; null otherwise.
+    let settings = match (&expert_id, ovi_il::env_defaults(&ctx.protocol.id)) {
+        (Some((source, sha)), Some(d)) if hashable => Some(
+            Settings {
+                env: d.id.to_string(),
+                n_max: ctx.n_max,
+                config: cfg.clone(),
+                expert_source: source.clone(),
+                expert_sha256: sha.clone(),
+                expert_return: None,
+            }
+            .hash(),
+        ),
+        _ => None,
+    };
     // The record of `ovi run --json`, in its field order.
     let record = serde_json::json!({
         "env": ctx.protocol.id,
@@ -266,6 +294,7 @@ pub(crate) fn fit(
         "width": width,
         "n_traj": n_traj,
         "seed": seed,
+        "settings": settings,
         "return": o.ret,
         "normalized": o.normalized,
         "expert_return": ctx.expert_return,

@@ -3,23 +3,12 @@
 //! hand-made linear CartPole expert (push towards the pole's lean), so no reference files
 //! are needed.
 
-use ovi_expert::{Expert, ExpertKind};
-use ovi_nn::{Activation, Mlp};
-use std::collections::BTreeMap;
+mod support;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
-
-fn write_expert(dir: &Path) -> PathBuf {
-    let mut m = Mlp::zeros(&[4, 2], Activation::Tanh).unwrap();
-    // logit(right) − logit(left) = 10·(θ + θ̇): a classic stabilizing rule.
-    m.weight_mut(0)
-        .copy_from_slice(&[0.0, 0.0, -5.0, -5.0, 0.0, 0.0, 5.0, 5.0]);
-    let e = Expert::new(ExpertKind::Ppo, "CartPole-v1", None, m, None, BTreeMap::new()).unwrap();
-    let p = dir.join("linear_cartpole.safetensors");
-    e.save(&p).unwrap();
-    p
-}
+use support::write_expert;
 
 fn write_spec(dir: &Path, expert: &Path, inner: usize, seeds: usize) -> PathBuf {
     let seeds: Vec<String> = (0..seeds).map(|s| s.to_string()).collect();

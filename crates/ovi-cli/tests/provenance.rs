@@ -3,22 +3,12 @@
 //! says when a sweep is incomplete. Through the built `ovi` binary, with a hand-made linear
 //! CartPole expert (no reference files needed).
 
-use ovi_expert::{Expert, ExpertKind};
-use ovi_nn::{Activation, Mlp};
-use std::collections::BTreeMap;
+mod support;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
-
-fn write_expert(dir: &Path) -> PathBuf {
-    let mut m = Mlp::zeros(&[4, 2], Activation::Tanh).unwrap();
-    m.weight_mut(0)
-        .copy_from_slice(&[0.0, 0.0, -5.0, -5.0, 0.0, 0.0, 5.0, 5.0]);
-    let e = Expert::new(ExpertKind::Ppo, "CartPole-v1", None, m, None, BTreeMap::new()).unwrap();
-    let p = dir.join("linear_cartpole.safetensors");
-    e.save(&p).unwrap();
-    p
-}
+use support::write_expert;
 
 /// N = 12 is above CartPole's default N_max (10), N = 1 below: the offline dataset's size
 /// comes from the whole plan, so every shard must see N_max = 12.

@@ -20,7 +20,7 @@ use std::path::PathBuf;
 /// Nothing is required to be there.
 pub const DEFAULT_REFERENCE_DIR: &str = "../shared/reference";
 
-fn reference() -> Reference {
+pub fn reference() -> Reference {
     Reference::new(DEFAULT_REFERENCE_DIR)
 }
 
@@ -46,9 +46,69 @@ pub struct RunArgs {
     /// Hyperparameters as TOML tables ([common], [ovi], [spoil], [bc], [dagger]).
     #[arg(long)]
     config: Option<PathBuf>,
+    #[command(flatten)]
+    offline: OfflineFlags,
     /// Print the record as one JSON line (default: a readable summary).
     #[arg(long)]
     json: bool,
+}
+
+/// The protocol and offline-data flags of `ovi run` and `ovi reproduce size-scaling|gym-grid`;
+/// each overrides the config's `[common]` field of the same name.
+#[derive(Args, Clone, Debug, Default)]
+pub struct OfflineFlags {
+    /// paper (default: the settings that produced the paper's figures) or released-code
+    /// (the authors' released defaults); docs/protocol.md lists both.
+    #[arg(long)]
+    pub protocol: Option<ovi_il::ProtocolName>,
+    /// per-seed (default: learner seed s trains on the dataset drawn with seed s) or a seed k
+    /// (one draw shared by every learner seed; the authors': 0).
+    #[arg(long = "offline-seed")]
+    pub offline_seed: Option<ovi_il::OfflineSeed>,
+    /// An offline dataset file (the authors' torch.save .pt or `ovi dataset collect`'s) used
+    /// instead of collecting one; ENV=FILE (repeatable) for reproduce.
+    #[arg(long = "offline-dataset")]
+    pub offline_dataset: Vec<String>,
+}
+
+impl OfflineFlags {
+    /// Applies the flags to `cfg` for env `env` and checks the result. Every
+    /// `--offline-dataset` must name an env that is run (`envs`).
+    pub fn apply(&self, cfg: &mut IlConfig, env: &str, envs: &[&str]) -> Result<()> {
+        let c = &mut cfg.common;
+        if let Some(p) = self.protocol {
+            c.protocol = p;
+        }
+        if let Some(k) = self.offline_seed {
+            c.offline_seed = Some(k);
+        }
+        for arg in &self.offline_dataset {
+            let (e, path) = match arg.split_once('=') {
+                Some((e, p)) if ovi_il::env_defaults(e).is_some() => {
+                    (ovi_il::env_defaults(e).map(|d| d.id), PathBuf::from(p))
+                }
+                _ if envs.len() == 1 => (None, PathBuf::from(arg)),
+                _ => bail!(
+                    "--offline-dataset {arg}: give ENV=FILE (this runs {})",
+                    envs.join(", ")
+                ),
+            };
+            if let Some(e) = e {
+                if !envs.contains(&e) {
+                    bail!(
+                        "--offline-dataset {arg}: {e} is not run here (runs {})",
+                        envs.join(", ")
+                    );
+                }
+                if e != env {
+                    continue;
+                }
+            }
+            c.offline_dataset = Some(path);
+        }
+        cfg.validate()?;
+        Ok(())
+    }
 }
 
 /// `ovi sweep SPEC --out DIR` runs a sweep; `ovi sweep slurm SPEC --out DIR` writes its Slurm
@@ -139,6 +199,10 @@ pub struct ReportArgs {
     /// records are only read, so DIR may be read-only).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// R_E of the normalized returns: measured (default: the expert's measured return, as
+    /// each record states it) or paper (the paper's constants, as paper-normalized-returns.csv).
+    #[arg(long, default_value = "measured")]
+    normalize: ovi_lab::report::Normalize,
 }
 
 pub fn run(a: RunArgs) -> Result<()> {
@@ -156,10 +220,11 @@ pub fn run(a: RunArgs) -> Result<()> {
     if a.n_traj == 0 {
         bail!("--n-traj: must be ≥ 1");
     }
-    let cfg = match &a.config {
+    let mut cfg = match &a.config {
         Some(p) => read_config(p)?,
         None => IlConfig::default(),
     };
+    a.offline.apply(&mut cfg, d.id, &[d.id])?;
     let reference = reference();
     let run = SingleRun {
         env: d.id,
@@ -253,7 +318,8 @@ fn slurm(a: SlurmArgs) -> Result<()> {
 }
 
 pub fn report(a: ReportArgs) -> Result<()> {
-    let (md, files) = ovi_lab::report::report(&a.dir, a.out.as_deref(), a.compare.as_deref())?;
+    let (md, files) =
+        ovi_lab::report::report_with(&a.dir, a.out.as_deref(), a.compare.as_deref(), a.normalize)?;
     output::print(&md)?;
     for f in files {
         eprintln!("  wrote {}", f.display());
@@ -276,6 +342,7 @@ pub struct ReproduceOptions {
     pub force_new: bool,
     /// No progress bar or progress lines.
     pub quiet: bool,
+    pub offline: OfflineFlags,
 }
 
 pub fn reproduce(name: &str, o: ReproduceOptions) -> Result<()> {
@@ -287,6 +354,7 @@ pub fn reproduce(name: &str, o: ReproduceOptions) -> Result<()> {
         experts,
         force_new,
         quiet,
+        offline,
     } = o;
     let mut specs = preset(name, seeds, full)?;
     let experts = load_experts(&experts).context("--expert")?;
@@ -306,6 +374,33 @@ pub fn reproduce(name: &str, o: ReproduceOptions) -> Result<()> {
     for note in keep_envs_with_experts(&mut specs, &experts, Some(&reference), full)? {
         eprintln!("note: {note}");
     }
+    let run_envs: Vec<String> = specs.iter().flat_map(|s| s.envs.clone()).collect();
+    let run_envs: Vec<&str> = run_envs.iter().map(String::as_str).collect();
+    for s in &mut specs {
+        // gym-grid has one spec per env; size-scaling one spec of all four (one dataset
+        // file cannot serve four envs, so there --offline-dataset is refused).
+        let env = if s.envs.len() == 1 {
+            s.envs[0].clone()
+        } else {
+            String::new()
+        };
+        if env.is_empty() && !offline.offline_dataset.is_empty() {
+            bail!(
+                "--offline-dataset: {name} runs its envs in one sweep; use gym-grid or a sweep spec per env"
+            );
+        }
+        offline.apply(&mut s.config, &env, &run_envs)?;
+    }
+    let common = &specs[0].config.common;
+    eprintln!(
+        "{name}: protocol {}, offline data {} (docs/protocol.md; --protocol, --offline-seed and --offline-dataset change them)",
+        common.protocol.name(),
+        match (&common.offline_dataset, common.offline_seed) {
+            (Some(_), _) => "from the given files".to_string(),
+            (None, None | Some(ovi_il::OfflineSeed::PerSeed)) => "drawn per learner seed".to_string(),
+            (None, Some(k)) => format!("one draw (seed {k}) shared by every learner seed"),
+        }
+    );
     let out = out.unwrap_or_else(|| PathBuf::from("results").join(name));
     let opts = SweepOptions {
         jobs: jobs.unwrap_or_else(default_jobs),

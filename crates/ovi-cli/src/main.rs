@@ -10,6 +10,7 @@ use ovi_tabular::Algorithm;
 use std::io::IsTerminal;
 use std::path::PathBuf;
 
+mod dataset_cmd;
 mod env_cmd;
 mod expert_cmd;
 mod il_cmd;
@@ -46,6 +47,9 @@ enum Command {
     /// Expert policies: train (PPO/DQN), evaluate, import from Stable-Baselines3.
     #[command(subcommand)]
     Expert(expert_cmd::ExpertCommand),
+    /// Offline expert datasets: collect one into a file, or show what a file holds.
+    #[command(subcommand)]
+    Dataset(dataset_cmd::DatasetCommand),
 }
 
 #[derive(Args)]
@@ -83,6 +87,8 @@ struct ReproduceArgs {
     /// with other settings).
     #[arg(long)]
     force_new: bool,
+    #[command(flatten)]
+    offline: il_cmd::OfflineFlags,
 }
 
 #[derive(Subcommand)]
@@ -182,7 +188,7 @@ fn reproduce(a: ReproduceArgs) -> Result<()> {
         ]);
         if !wrong.is_empty() {
             bail!(
-                "{} does not take {}; it takes --seeds, --full, --jobs, --expert, --force-new and --out",
+                "{} does not take {}; it takes --seeds, --full, --jobs, --expert, --force-new, --protocol, --offline-seed, --offline-dataset and --out",
                 a.experiment,
                 wrong.join(", ")
             );
@@ -195,6 +201,7 @@ fn reproduce(a: ReproduceArgs) -> Result<()> {
             experts: a.expert,
             force_new: a.force_new,
             quiet: a.quiet,
+            offline: a.offline,
         };
         return il_cmd::reproduce(&a.experiment, opts);
     }
@@ -204,6 +211,9 @@ fn reproduce(a: ReproduceArgs) -> Result<()> {
         ("--jobs", a.jobs.is_some()),
         ("--expert", !a.expert.is_empty()),
         ("--force-new", a.force_new),
+        ("--protocol", a.offline.protocol.is_some()),
+        ("--offline-seed", a.offline.offline_seed.is_some()),
+        ("--offline-dataset", !a.offline.offline_dataset.is_empty()),
     ]);
     if !wrong.is_empty() && (a.experiment == "all" || Synthetic::from_name(&a.experiment).is_some()) {
         bail!(
@@ -414,6 +424,7 @@ fn main() {
         Command::Sweep(a) => il_cmd::sweep(a),
         Command::Report(a) => il_cmd::report(a),
         Command::Expert(c) => expert_cmd::run(c),
+        Command::Dataset(c) => dataset_cmd::run(c),
     };
     if let Err(e) = r {
         if e.downcast_ref::<output::StdoutClosed>().is_some() {

@@ -182,11 +182,130 @@ pub struct CommonConfig {
     /// N = N_max uses all of it); setting this to the larger list's N_max emulates that (our
     /// hypothesis for the paper's CartPole baselines, not confirmed: the file is not public).
     pub offline_trajectories: Option<usize>,
-    /// Seed of the offline dataset's collection (environment reset and expert sampling).
-    /// The authors collect it once with seed 0, so all learner seeds of a cell share one
-    /// dataset draw and the cell's standard error does not include the dataset's variance;
-    /// other values measure it (`bench/bc_vs_torch.py`, README). Default 0.
-    pub offline_seed: u64,
+    /// Which draw of the offline dataset a run trains on. `None` (the default) = `per-seed`:
+    /// learner seed s trains on the dataset collected with seed s, so a cell's standard error
+    /// includes the dataset's variance (the expected return over datasets, what a reader of
+    /// the paper estimates). An integer k = one draw (collected with seed k) shared by every
+    /// learner seed: the authors collect theirs once with seed 0 (released script), so
+    /// `offline_seed = 0` is their protocol. Seed 0's per-seed draw is that same dataset.
+    pub offline_seed: Option<OfflineSeed>,
+    /// An offline dataset file used instead of collecting one (the authors' `torch.save`
+    /// files or ovi's own, `ovi dataset collect`); read by `ovi-lab`, which passes the data to
+    /// [`crate::EnvContext::build_with`]. It is one draw: `offline_seed` and
+    /// `offline_trajectories` do not apply with it. Relative paths are relative to the file
+    /// that names them (spec or config), or to the working directory on the command line.
+    pub offline_dataset: Option<std::path::PathBuf>,
+    /// Budgets that the authors' release leaves unstated or that differ from the paper's
+    /// figures ([`ProtocolName`]); `docs/protocol.md` lists every setting of both. Default:
+    /// `paper`.
+    pub protocol: ProtocolName,
+}
+
+/// The seed of the one offline dataset draw all learner seeds share, or `per-seed`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum OfflineSeed {
+    /// One draw, collected with this seed.
+    Fixed(u64),
+    /// Learner seed s trains on the draw collected with seed s.
+    PerSeed,
+}
+
+impl OfflineSeed {
+    /// The seed the offline dataset of learner seed `seed` is collected with.
+    pub fn draw_seed(self, seed: u64) -> u64 {
+        match self {
+            OfflineSeed::Fixed(k) => k,
+            OfflineSeed::PerSeed => seed,
+        }
+    }
+}
+
+impl std::fmt::Display for OfflineSeed {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            OfflineSeed::Fixed(k) => write!(f, "{k}"),
+            OfflineSeed::PerSeed => f.write_str("per-seed"),
+        }
+    }
+}
+
+impl std::str::FromStr for OfflineSeed {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        if s == "per-seed" {
+            return Ok(OfflineSeed::PerSeed);
+        }
+        s.parse::<u64>()
+            .map(OfflineSeed::Fixed)
+            .map_err(|_| format!("{s:?} is neither \"per-seed\" nor a seed (an integer ≥ 0)"))
+    }
+}
+
+impl Serialize for OfflineSeed {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            OfflineSeed::Fixed(k) => s.serialize_u64(*k),
+            OfflineSeed::PerSeed => s.serialize_str("per-seed"),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for OfflineSeed {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl serde::de::Visitor<'_> for V {
+            type Value = OfflineSeed;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("\"per-seed\" or a seed (an integer ≥ 0)")
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<OfflineSeed, E> {
+                Ok(OfflineSeed::Fixed(v))
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<OfflineSeed, E> {
+                u64::try_from(v)
+                    .map(OfflineSeed::Fixed)
+                    .map_err(|_| E::custom(format!("offline_seed {v} must be ≥ 0")))
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<OfflineSeed, E> {
+                v.parse().map_err(E::custom)
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// The two named settings protocols (`docs/protocol.md`, cell by cell). They differ only in
+/// the per-env budgets of the baselines ([`EnvDefaults`]); everything else is shared.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ProtocolName {
+    /// The settings that produced the paper's figures where they differ from the release:
+    /// LunarLander's BC, SPOIL and DAgger budgets (inferred, `bench/infer_protocol.sh`).
+    #[default]
+    Paper,
+    /// The authors' released defaults (`gym_code/env_configs.py`, which has no LunarLander
+    /// entry, so LunarLander gets the generic 100 / 100 / 10).
+    ReleasedCode,
+}
+
+impl ProtocolName {
+    pub fn name(self) -> &'static str {
+        match self {
+            ProtocolName::Paper => "paper",
+            ProtocolName::ReleasedCode => "released-code",
+        }
+    }
+}
+
+impl std::str::FromStr for ProtocolName {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "paper" => Ok(ProtocolName::Paper),
+            "released-code" => Ok(ProtocolName::ReleasedCode),
+            _ => Err(format!("unknown protocol {s:?} (known: paper, released-code)")),
+        }
+    }
 }
 
 impl Default for CommonConfig {
@@ -196,7 +315,9 @@ impl Default for CommonConfig {
             hidden_layers: 2,
             subsample: None,
             offline_trajectories: None,
-            offline_seed: 0,
+            offline_seed: None,
+            offline_dataset: None,
+            protocol: ProtocolName::Paper,
         }
     }
 }
@@ -261,6 +382,21 @@ impl IlConfig {
         at_least_one("common.hidden_layers", c.hidden_layers)?;
         unset_or_at_least_one("common.subsample", c.subsample)?;
         unset_or_at_least_one("common.offline_trajectories", c.offline_trajectories)?;
+        if c.offline_dataset.is_some() {
+            // A file is one fixed draw of a fixed size: a seed or size for it would be ignored.
+            if let Some(k) = c.offline_seed {
+                return Err(bad(
+                    "common.offline_seed",
+                    format!("{k} does not apply with common.offline_dataset (the file is one draw)"),
+                ));
+            }
+            if let Some(m) = c.offline_trajectories {
+                return Err(bad(
+                    "common.offline_trajectories",
+                    format!("{m} does not apply with common.offline_dataset (the file sets the size)"),
+                ));
+            }
+        }
         let o = &self.ovi;
         at_least_one("ovi.inner_iterations", o.inner_iterations)?;
         at_least_one("ovi.q_steps", o.q_steps)?;
@@ -393,4 +529,21 @@ pub fn env_defaults(id: &str) -> Option<EnvDefaults> {
         ),
         _ => return None,
     })
+}
+
+/// [`env_defaults`] under a settings protocol. `released-code` is the table above as the
+/// release states it. `paper` differs for LunarLander only: the release has no LunarLander
+/// entry, and its generic budgets (100 BC steps, 100 SPOIL iterations, 10 DAgger steps per
+/// round) give BC width 64 0.46 even in the authors' own loop on their own dataset, against the
+/// paper's 0.99; 500 / 500 / 100 bring the paper's cells back. The values are the best of the
+/// grid `bench/infer_protocol.sh` scores against the paper on held-out seeds
+/// (`docs/protocol.md` gives the scores).
+pub fn env_defaults_for(id: &str, protocol: ProtocolName) -> Option<EnvDefaults> {
+    let mut d = env_defaults(id)?;
+    if protocol == ProtocolName::Paper && d.id == "LunarLander-v3" {
+        d.bc_steps = 500;
+        d.spoil_iterations = 500;
+        d.dagger_steps = 100;
+    }
+    Some(d)
 }

@@ -2,14 +2,15 @@
 //! offline expert dataset, built once per sweep and read by all its runs; plus the seeding
 //! and evaluation helpers the algorithms use.
 
-use crate::config::{env_defaults, CommonConfig, EnvDefaults};
+use crate::config::{env_defaults_for, CommonConfig, EnvDefaults, OfflineSeed};
 use crate::data::Dataset;
 use crate::oracle::{sample_probs, ExpertOracle};
 use crate::IlError;
 use ovi_envs::{make_with, Action, Env};
 use rand_chacha::ChaCha8Rng;
 use rand_core::{Rng, SeedableRng};
-use std::sync::Arc;
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex};
 
 type Result<T> = std::result::Result<T, IlError>;
 
@@ -99,9 +100,38 @@ pub struct EnvContext {
     pub expert_return: f64,
     /// N_max of the offline dataset (prefixes serve smaller N).
     pub n_max: usize,
-    /// The offline expert dataset: τ_E(N_max) env steps of the stochastic expert from seed 0,
-    /// every f-th state of each episode labelled with the action the expert took.
+    /// The offline expert dataset: τ_E(N_max) env steps of the stochastic expert from the
+    /// draw's seed, every f-th state of each episode labelled with the action the expert
+    /// took. With per-seed draws it is seed 0's draw (other seeds' are in `draws`).
     pub offline: Dataset,
+    /// Which offline dataset each learner seed trains on.
+    pub draw: OfflineDraw,
+}
+
+/// Where a run's offline dataset comes from.
+#[derive(Clone, Debug)]
+pub enum OfflineDraw {
+    /// `offline` for every learner seed: collected with this seed (`common.offline_seed = k`).
+    Shared(u64),
+    /// `offline` for every learner seed: given by the caller (a file, Python arrays).
+    Given,
+    /// Learner seed s trains on the draw collected with seed s, of `steps` env steps.
+    /// Collection is a pure function of s, so the cache only saves time.
+    PerSeed {
+        steps: usize,
+        cache: Arc<Mutex<HashMap<u64, Arc<Dataset>>>>,
+    },
+}
+
+impl OfflineDraw {
+    /// How records name the draw: `per-seed`, `seed k`, or `given`.
+    pub fn label(&self) -> String {
+        match self {
+            OfflineDraw::Shared(k) => format!("seed {k}"),
+            OfflineDraw::Given => "given".into(),
+            OfflineDraw::PerSeed { .. } => "per-seed".into(),
+        }
+    }
 }
 
 /// What one run with budget N may use (the authors' accounting).
@@ -110,8 +140,6 @@ pub(crate) struct Budget {
     pub rounds: usize,
     /// ⌊τ_E/N⌋ env steps per round.
     pub per_round: usize,
-    /// The offline expert data for N (the first N/N_max of the offline dataset).
-    pub offline: Dataset,
     /// Rows an interactive run's aggregate may reach (network buffers are sized for it).
     pub interactive_rows: usize,
 }
@@ -205,7 +233,12 @@ impl EnvContext {
         n_max: Option<usize>,
         common: &CommonConfig,
     ) -> Result<EnvContext> {
-        let defaults = env_defaults(env_id).ok_or_else(|| {
+        if common.offline_dataset.is_some() {
+            return Err(IlError::Invalid(
+                "common.offline_dataset: EnvContext::build reads no files; load the dataset (ovi_lab::dataset) and pass it to EnvContext::build_with".into(),
+            ));
+        }
+        let defaults = env_defaults_for(env_id, common.protocol).ok_or_else(|| {
             IlError::Invalid(format!(
                 "env {env_id:?}: no paper protocol (known: {})",
                 crate::PAPER_ENVS.join(", ")
@@ -256,6 +289,12 @@ impl EnvContext {
             return Err(IlError::Invalid("n_max: must be ≥ 1".into()));
         }
         if let Some(d) = &offline {
+            if let Some(k) = common.offline_seed {
+                return Err(IlError::Config {
+                    field: "common.offline_seed".into(),
+                    message: format!("{k} does not apply to a given offline dataset (it is one draw)"),
+                });
+            }
             if d.obs_dim != obs_dim || d.obs.len() != d.len() * obs_dim {
                 return Err(IlError::Invalid(format!(
                     "offline dataset: observations of {} values, env {env_id} has {obs_dim}",
@@ -277,20 +316,21 @@ impl EnvContext {
         })?;
         drop(eval_env);
         let expert_return = returns.iter().sum::<f64>() / returns.len() as f64;
-        let offline = match offline {
-            Some(d) => d,
+        // τ_E(N_max) steps of the stochastic expert (or of `offline_trajectories`).
+        let steps = (common.offline_trajectories.unwrap_or(n_max) as f64 * mean_expert_len) as usize;
+        let (offline, draw) = match offline {
+            Some(d) => (d, OfflineDraw::Given),
             None => {
-                // τ_E(N_max) steps of the stochastic expert (or of `offline_trajectories`).
-                let steps = (common.offline_trajectories.unwrap_or(n_max) as f64 * mean_expert_len) as usize;
-                collect_offline(
-                    env.as_mut(),
-                    expert,
-                    steps,
-                    subsample,
-                    common.offline_seed,
-                    obs_dim,
-                    &check,
-                )?
+                let seed = common.offline_seed.map_or(0, |k| k.draw_seed(0));
+                let d = collect_offline(env.as_mut(), expert, steps, subsample, seed, obs_dim, &check)?;
+                let draw = match common.offline_seed {
+                    Some(OfflineSeed::Fixed(k)) => OfflineDraw::Shared(k),
+                    None | Some(OfflineSeed::PerSeed) => OfflineDraw::PerSeed {
+                        steps,
+                        cache: Arc::new(Mutex::new(HashMap::from([(0, Arc::new(d.clone()))]))),
+                    },
+                };
+                (d, draw)
             }
         };
         drop(env);
@@ -305,6 +345,7 @@ impl EnvContext {
             expert_return,
             n_max,
             offline,
+            draw,
         })
     }
 
@@ -323,22 +364,50 @@ impl EnvContext {
         (n_traj as f64 * self.mean_expert_len) as usize
     }
 
-    /// The offline dataset for budget N: its first round(len·N/N_max) samples.
-    pub fn offline_prefix(&self, n_traj: usize) -> Dataset {
-        self.offline.prefix(round_half_even(
-            self.offline.len() as f64 * n_traj as f64 / self.n_max as f64,
-        ))
+    /// The offline dataset for budget N: the first round(len·N/N_max) samples of the draw
+    /// learner seed `seed` trains on (collected here on first use with per-seed draws).
+    pub fn offline_prefix(&self, n_traj: usize, seed: u64, expert: &dyn ExpertOracle) -> Result<Dataset> {
+        let draw = self.offline_draw(seed, expert)?;
+        Ok(draw.prefix(round_half_even(
+            draw.len() as f64 * n_traj as f64 / self.n_max as f64,
+        )))
+    }
+
+    /// The whole offline dataset learner seed `seed` trains on.
+    pub fn offline_draw(&self, seed: u64, expert: &dyn ExpertOracle) -> Result<Arc<Dataset>> {
+        let OfflineDraw::PerSeed { steps, cache } = &self.draw else {
+            return Ok(Arc::new(self.offline.clone()));
+        };
+        if let Some(d) = cache.lock().map_err(|_| poisoned())?.get(&seed) {
+            return Ok(d.clone());
+        }
+        // Collected outside the lock: two threads may both collect a seed's draw, and get the
+        // same bits (collection is a pure function of the seed).
+        let mut env = self.make_env()?;
+        let check = |_: ()| self.check();
+        let d = Arc::new(collect_offline(
+            env.as_mut(),
+            expert,
+            *steps,
+            self.subsample,
+            seed,
+            self.obs_dim,
+            &check,
+        )?);
+        cache.lock().map_err(|_| poisoned())?.insert(seed, d.clone());
+        Ok(d)
     }
 
     /// The budget of a run with N = `n_traj`.
     pub(crate) fn budget(&self, n_traj: usize) -> Budget {
         let tau_e = self.tau_e(n_traj);
-        let offline = self.offline_prefix(n_traj);
-        let interactive_rows = offline.len().max(tau_e / self.subsample.max(1) + tau_e);
+        // Buffer sizing only (seed 0's draw stands for every draw; the buffers grow if needed).
+        let offline_rows = round_half_even(self.offline.len() as f64 * n_traj as f64 / self.n_max as f64)
+            .min(self.offline.len());
+        let interactive_rows = offline_rows.max(tau_e / self.subsample.max(1) + tau_e);
         Budget {
             rounds: n_traj,
             per_round: tau_e / n_traj,
-            offline,
             interactive_rows,
         }
     }
@@ -363,8 +432,13 @@ impl std::fmt::Debug for EnvContext {
             .field("expert_return", &self.expert_return)
             .field("n_max", &self.n_max)
             .field("offline_len", &self.offline.len())
+            .field("draw", &self.draw.label())
             .finish_non_exhaustive()
     }
+}
+
+fn poisoned() -> IlError {
+    IlError::Invalid("offline draw cache: a thread panicked while holding it".into())
 }
 
 /// Mean length of the greedy expert's episodes after `reset(seed=0)`.

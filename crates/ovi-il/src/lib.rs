@@ -30,11 +30,12 @@ mod run;
 pub use algo::{Algo, UnknownAlgo};
 pub use algos::{Policy, Trained};
 pub use config::{
-    env_defaults, BcConfig, CommonConfig, DaggerConfig, EnvDefaults, IlConfig, OviConfig, PolicyStep,
-    SpoilConfig, StepOrder, PAPER_ENVS,
+    env_defaults, env_defaults_for, BcConfig, CommonConfig, DaggerConfig, EnvDefaults, IlConfig, OfflineSeed,
+    OviConfig, PolicyStep, ProtocolName, SpoilConfig, StepOrder, PAPER_ENVS,
 };
 pub use context::{
-    evaluate, evaluate_env, mix_seed, registry_factory, EnvContext, EnvFactory, Interrupt, Protocol,
+    evaluate, evaluate_env, mix_seed, registry_factory, EnvContext, EnvFactory, Interrupt, OfflineDraw,
+    Protocol,
 };
 pub use data::Dataset;
 pub use oracle::{sample_probs, ExpertOracle};

@@ -82,8 +82,8 @@ pub fn train(
     cfg.validate()?;
     match spec.algo {
         Algo::Ovi => algos::ovi::train(ctx, expert, spec, cfg),
-        Algo::Spoil => algos::spoil::train(ctx, spec, cfg),
-        Algo::Bc => algos::bc::train(ctx, spec, cfg),
+        Algo::Spoil => algos::spoil::train(ctx, expert, spec, cfg),
+        Algo::Bc => algos::bc::train(ctx, expert, spec, cfg),
         Algo::Dagger => algos::dagger::train(ctx, expert, spec, cfg),
     }
 }

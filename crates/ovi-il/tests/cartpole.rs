@@ -24,7 +24,7 @@ fn context_follows_the_authors_protocol() {
     // τ_E(N_max) steps, every 25th state of each episode: at least τ_E/25 samples.
     assert!(ctx.offline.len() >= ctx.tau_e(10) / 25, "{}", ctx.offline.len());
     // N = 3 uses the first round(30%) of the data (Python's round).
-    let prefix = ctx.offline_prefix(3);
+    let prefix = ctx.offline_prefix(3, 0, &expert).unwrap();
     let expected = (ctx.offline.len() as f64 * 0.3).round_ties_even() as usize;
     assert_eq!(prefix.len(), expected);
     assert_eq!(prefix.actions, ctx.offline.actions[..expected]);
@@ -60,7 +60,10 @@ fn all_four_learners_run_deterministically_and_account_for_their_budget() {
             Algo::Bc | Algo::Spoil => {
                 assert_eq!(a.env_steps, 0);
                 assert_eq!(a.expert_queries, 0);
-                assert_eq!(a.offline_samples, ctx.offline_prefix(2).len());
+                assert_eq!(
+                    a.offline_samples,
+                    ctx.offline_prefix(2, 3, &expert).unwrap().len()
+                );
             }
         }
     }

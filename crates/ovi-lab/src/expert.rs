@@ -106,14 +106,15 @@ mod tests {
     use super::*;
     use ovi_il::{CommonConfig, EnvContext};
 
-    /// `offline_seed` draws another offline dataset (same size, other states); seed 0 is
-    /// the default (the authors' single draw).
+    /// `offline_seed = k` draws another offline dataset (same size, other states); the
+    /// default, per-seed draws, gives learner seed s the draw of `offline_seed = s` (seed 0's
+    /// is the authors' single draw).
     #[test]
     fn offline_seed_draws_another_dataset() {
         let e = ExpertAdapter(Expert::shipped("CartPole-v1").unwrap());
         let build = |seed| {
             let common = CommonConfig {
-                offline_seed: seed,
+                offline_seed: Some(ovi_il::OfflineSeed::Fixed(seed)),
                 ..Default::default()
             };
             EnvContext::build("CartPole-v1", &e, Some(2), &common).unwrap()
@@ -122,6 +123,15 @@ mod tests {
         let (zero, one) = (build(0), build(1));
         assert_eq!(default.offline.obs, zero.offline.obs);
         assert_eq!(default.offline.actions, zero.offline.actions);
+        assert_eq!(default.draw.label(), "per-seed");
+        assert_eq!(zero.draw.label(), "seed 0");
+        for (seed, shared) in [(0, &zero), (1, &one)] {
+            let d = default.offline_draw(seed, &e).unwrap();
+            assert_eq!(d.obs, shared.offline.obs, "seed {seed}");
+            assert_eq!(d.actions, shared.offline.actions, "seed {seed}");
+            // A shared draw is the same dataset whatever the learner seed.
+            assert_eq!(zero.offline_draw(seed + 5, &e).unwrap().obs, zero.offline.obs);
+        }
         assert_eq!(
             zero.offline.len(),
             one.offline.len(),

@@ -8,6 +8,7 @@
 //!   qualitative claims checked on the cells.
 //! - [`paper`]: the paper's experiments — the three tabular reproductions and the presets of
 //!   its Gymnasium figures.
+//! - [`dataset`]: offline expert datasets in files (the authors' `torch.save`, ovi's JSON).
 //! - [`expert`]: experts (files, SB3 zips, shipped) as the learners' oracle;
 //!   [`reference`](mod@reference): the layout of the paper's reference files, in a directory the caller names.
 //! - [`tabular`]: `ovi tabular run|evaluate|instance` on the user's MDP files.
@@ -16,6 +17,7 @@
 //! Library code takes every path as an argument. Results, records and plots are written
 //! here (and by the CLI); weight files go through `ovi_nn::io`.
 
+pub mod dataset;
 pub mod expert;
 pub mod out;
 pub mod paper;

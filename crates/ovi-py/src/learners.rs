@@ -94,8 +94,12 @@ pub(crate) fn env_ids() -> (Vec<&'static str>, Vec<&'static str>) {
 
 /// The paper's protocol of a built-in env, or None.
 #[pyfunction]
-pub(crate) fn paper_protocol(py: Python<'_>, env_id: &str) -> Option<PyObject> {
-    let d = ovi_il::env_defaults(env_id)?;
+#[pyo3(signature = (env_id, protocol="paper"))]
+pub(crate) fn paper_protocol(py: Python<'_>, env_id: &str, protocol: &str) -> PyResult<Option<PyObject>> {
+    let protocol: ovi_il::ProtocolName = protocol.parse().map_err(PyValueError::new_err)?;
+    let Some(d) = ovi_il::env_defaults_for(env_id, protocol) else {
+        return Ok(None);
+    };
     let dict = PyDict::new_bound(py);
     let _ = dict.set_item("id", d.id);
     let _ = dict.set_item("discretize", d.discretize);
@@ -105,7 +109,7 @@ pub(crate) fn paper_protocol(py: Python<'_>, env_id: &str) -> Option<PyObject> {
     let _ = dict.set_item("spoil_iterations", d.spoil_iterations);
     let _ = dict.set_item("bc_steps", d.bc_steps);
     let _ = dict.set_item("dagger_steps", d.dagger_steps);
-    Some(dict.into_any().unbind())
+    Ok(Some(dict.into_any().unbind()))
 }
 
 /// What `fit` needs to know about the protocol (built in `ovi._learners`).
@@ -232,6 +236,19 @@ pub(crate) fn fit(
             })
         }
     };
+    // `offline_dataset=PATH`: the file's data, as `ovi run --offline-dataset` reads it.
+    let (offline, dataset_sha) = match (&cfg.common.offline_dataset, offline) {
+        (Some(_), Some(_)) => {
+            return Err(PyValueError::new_err(
+                "offline_dataset and offline arrays both given: pass one",
+            ))
+        }
+        (Some(path), None) => {
+            let f = ovi_lab::dataset::load(path).map_err(|e| PyValueError::new_err(e.to_string()))?;
+            (Some(f.data), Some(f.sha256))
+        }
+        (None, o) => (o, None),
+    };
     let proto = Protocol {
         id: protocol.id,
         subsample: protocol.subsample,
@@ -281,6 +298,7 @@ pub(crate) fn fit(
                 config: cfg.clone(),
                 expert_source: source.clone(),
                 expert_sha256: sha.clone(),
+                offline_dataset_sha256: dataset_sha,
                 expert_return: None,
             }
             .hash(),
@@ -295,6 +313,7 @@ pub(crate) fn fit(
         "n_traj": n_traj,
         "seed": seed,
         "settings": settings,
+        "offline_draw": ctx.draw.label(),
         "return": o.ret,
         "normalized": o.normalized,
         "expert_return": ctx.expert_return,

@@ -17,9 +17,41 @@ pub struct Tensor {
     pub data: Vec<f32>,
 }
 
+/// A tensor's elements, in one of the dtypes a `torch.save`d dict may hold here.
+#[derive(Debug, Clone, PartialEq)]
+pub enum TensorData {
+    /// `FloatStorage` (float32).
+    F32(Vec<f32>),
+    /// `LongStorage` (int64).
+    I64(Vec<i64>),
+}
+
+/// One named tensor of any supported dtype, contiguous row-major.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AnyTensor {
+    pub shape: Vec<usize>,
+    pub data: TensorData,
+}
+
 /// Reads every tensor of a `torch.save`d state dict, in the dict's order.
 /// `archive` names the checkpoint in errors (e.g. `policy.pth`).
 pub fn read_state_dict(bytes: &[u8], archive: &str) -> Result<Vec<(String, Tensor)>> {
+    read_tensor_dict(bytes, archive)?
+        .into_iter()
+        .map(|(name, t)| match t.data {
+            TensorData::F32(data) => Ok((name, Tensor { shape: t.shape, data })),
+            TensorData::I64(_) => Err(Sb3Error::Tensor {
+                archive: archive.to_string(),
+                name,
+                msg: "dtype LongStorage is not supported (only float32 / FloatStorage)".into(),
+            }),
+        })
+        .collect()
+}
+
+/// Reads a `torch.save`d dict of tensors (`{name: tensor}`, e.g. a state dict or the
+/// authors' offline datasets `{"states": float32, "actions": int64}`), in the dict's order.
+pub fn read_tensor_dict(bytes: &[u8], archive: &str) -> Result<Vec<(String, AnyTensor)>> {
     let mut zip = zip::ZipArchive::new(Cursor::new(bytes)).map_err(|source| Sb3Error::Zip {
         archive: archive.to_string(),
         source,
@@ -124,16 +156,19 @@ pub(crate) fn read_entry<R: Read + std::io::Seek>(
 
 /// Checks `t` against its storage bytes and copies it out; errors are messages that
 /// the caller wraps with the tensor's name.
-fn materialise(t: &TensorRef, storage: &[u8]) -> std::result::Result<Tensor, String> {
-    if t.dtype != "FloatStorage" {
+fn materialise(t: &TensorRef, storage: &[u8]) -> std::result::Result<AnyTensor, String> {
+    let (elem, name) = match t.dtype.as_str() {
+        "FloatStorage" => (4u64, "float32"),
+        "LongStorage" => (8u64, "int64"),
+        other => {
+            return Err(format!(
+                "dtype {other} is not supported (only float32 / FloatStorage and int64 / LongStorage)"
+            ))
+        }
+    };
+    if storage.len() as u64 != t.storage_numel.saturating_mul(elem) {
         return Err(format!(
-            "dtype {} is not supported (only float32 / FloatStorage)",
-            t.dtype
-        ));
-    }
-    if storage.len() as u64 != t.storage_numel.saturating_mul(4) {
-        return Err(format!(
-            "storage {} has {} bytes, the pickle declares {} float32 elements",
+            "storage {} has {} bytes, the pickle declares {} {name} elements",
             t.key,
             storage.len(),
             t.storage_numel
@@ -167,12 +202,23 @@ fn materialise(t: &TensorRef, storage: &[u8]) -> std::result::Result<Tensor, Str
                 t.offset, numel, t.storage_numel
             )
         })?;
-    let bytes = &storage[(t.offset * 4) as usize..(end * 4) as usize];
-    let data = bytes
-        .chunks_exact(4)
-        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-        .collect();
-    Ok(Tensor {
+    let bytes = &storage[(t.offset * elem) as usize..(end * elem) as usize];
+    let data = if elem == 4 {
+        TensorData::F32(
+            bytes
+                .chunks_exact(4)
+                .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+                .collect(),
+        )
+    } else {
+        TensorData::I64(
+            bytes
+                .chunks_exact(8)
+                .map(|c| i64::from_le_bytes(c.try_into().expect("8 bytes")))
+                .collect(),
+        )
+    };
+    Ok(AnyTensor {
         shape: t.size.iter().map(|&d| d as usize).collect(),
         data,
     })

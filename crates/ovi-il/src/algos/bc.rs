@@ -5,11 +5,17 @@ use super::{Policy, Trained};
 use crate::config::IlConfig;
 use crate::context::EnvContext;
 use crate::learner::{Learner, LearnerShape};
+use crate::oracle::ExpertOracle;
 use crate::{IlError, RunSpec};
 
-pub(crate) fn train(ctx: &EnvContext, spec: &RunSpec, cfg: &IlConfig) -> Result<Trained, IlError> {
+pub(crate) fn train(
+    ctx: &EnvContext,
+    expert: &dyn ExpertOracle,
+    spec: &RunSpec,
+    cfg: &IlConfig,
+) -> Result<Trained, IlError> {
     let c = &cfg.bc;
-    let offline = ctx.budget(spec.n_traj).offline;
+    let offline = ctx.offline_prefix(spec.n_traj, spec.seed, expert)?;
     let shape = LearnerShape {
         width: spec.width,
         hidden_layers: cfg.common.hidden_layers,

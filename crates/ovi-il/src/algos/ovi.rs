@@ -19,6 +19,7 @@ pub(crate) fn train(
 ) -> Result<Trained, IlError> {
     let c = &cfg.ovi;
     let budget = ctx.budget(spec.n_traj);
+    let offline = ctx.offline_prefix(spec.n_traj, spec.seed, expert)?;
     let mut collector = Collector::new(ctx, expert, spec.seed)?;
     // Initialize the policy weights ψ and the value network weights θ (line 1).
     let shape = LearnerShape {
@@ -46,7 +47,7 @@ pub(crate) fn train(
     for _round in 0..budget.rounds {
         // Roll out π_{ψ_{ℓ−1}}, label every f-th state with a^E ~ π_E (lines 3–4).
         collector.collect(&mut learner, learner_steps, 0.0, &mut aggregate)?;
-        offline_samples += collector.draw_from(&budget.offline, expert_draws, &mut aggregate);
+        offline_samples += collector.draw_from(&offline, expert_draws, &mut aggregate);
         if aggregate.is_empty() {
             continue;
         }

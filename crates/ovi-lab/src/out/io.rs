@@ -33,3 +33,11 @@ pub fn read_text(path: &Path) -> Result<String, LabError> {
         source: e,
     })
 }
+
+/// Reads a whole file, naming it in the error.
+pub fn read_bytes(path: &Path) -> Result<Vec<u8>, LabError> {
+    std::fs::read(path).map_err(|e| LabError::Io {
+        path: path.display().to_string(),
+        source: e,
+    })
+}

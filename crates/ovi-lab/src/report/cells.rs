@@ -1,6 +1,8 @@
 //! The cells of a report: runs aggregated into mean ± standard error per (env, algorithm,
-//! width, N), in the schema of the authors' `paper-normalized-returns.csv` — written as
-//! `report.csv` and read back from any table in that schema (`--compare`).
+//! width, N) and offline draw (`shared`: every seed trained on one dataset, the authors'
+//! protocol; `per-seed`: each seed on its own draw), in the schema of the authors'
+//! `paper-normalized-returns.csv` plus `planned_seeds`, `draw`, `draw_p05`, `draw_p95` —
+//! written as `report.csv` and read back from any table in that schema (`--compare`).
 
 use crate::out::stats::mean_sem;
 use crate::sweep::record::Record;
@@ -24,10 +26,35 @@ pub struct CellRow {
     /// Seeds the sweep's manifest plans for the cell (`None`: no manifest, or a reference).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub planned_seeds: Option<usize>,
+    /// `shared` or `per-seed` (`None`: a reference table's cell).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub draw: Option<String>,
+    /// Per-seed draws: the 5% and 95% quantiles of the seeds' normalized returns, each one
+    /// learner on one draw (so the range holds the learner's variance besides the draw's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub draw_p05: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub draw_p95: Option<f64>,
 }
 
-const HEADER: &str =
-    "env,algorithm,width,n_trajectories,seeds,mean_return,normalized_mean,normalized_sem,planned_seeds";
+const HEADER: &str = "env,algorithm,width,n_trajectories,seeds,mean_return,normalized_mean,normalized_sem,planned_seeds,draw,draw_p05,draw_p95";
+
+/// `per-seed` for a record trained on its own seed's draw, else `shared`.
+pub fn draw_kind(offline_draw: &str) -> &'static str {
+    if offline_draw == "per-seed" {
+        "per-seed"
+    } else {
+        "shared"
+    }
+}
+
+/// Quantile `q` of `v` (sorted in place), linear between order statistics (numpy's default).
+fn quantile(v: &mut [f64], q: f64) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let h = (v.len() - 1) as f64 * q;
+    let (lo, hi) = (h.floor() as usize, h.ceil() as usize);
+    v[lo] + (h - lo as f64) * (v[hi] - v[lo])
+}
 
 fn paper_algo(a: &str) -> String {
     ovi_il::Algo::parse(a)
@@ -35,20 +62,27 @@ fn paper_algo(a: &str) -> String {
         .unwrap_or_else(|| a.to_string())
 }
 
-/// Mean ± SEM per (env, algorithm, width, N).
+/// Mean ± SEM per (env, algorithm, width, N, draw).
 pub fn aggregate(records: &[Record]) -> Vec<CellRow> {
-    let mut cells: BTreeMap<(String, String, usize, usize), Vec<&Record>> = BTreeMap::new();
+    type CellKey = (String, String, usize, usize, &'static str);
+    let mut cells: BTreeMap<CellKey, Vec<&Record>> = BTreeMap::new();
     for r in records {
-        cells
-            .entry((r.env.clone(), paper_algo(&r.algo), r.width, r.n_traj))
-            .or_default()
-            .push(r);
+        let key = (
+            r.env.clone(),
+            paper_algo(&r.algo),
+            r.width,
+            r.n_traj,
+            draw_kind(&r.offline_draw),
+        );
+        cells.entry(key).or_default().push(r);
     }
     cells
         .into_iter()
-        .map(|((env, algorithm, width, n), rs)| {
-            let norm: Vec<f64> = rs.iter().map(|r| r.normalized).collect();
+        .map(|((env, algorithm, width, n, draw), rs)| {
+            let mut norm: Vec<f64> = rs.iter().map(|r| r.normalized).collect();
             let (m, s) = mean_sem(&norm);
+            let per_seed = draw == "per-seed";
+            let range = per_seed.then(|| (quantile(&mut norm, 0.05), quantile(&mut norm, 0.95)));
             CellRow {
                 env,
                 algorithm,
@@ -59,16 +93,44 @@ pub fn aggregate(records: &[Record]) -> Vec<CellRow> {
                 normalized_mean: m,
                 normalized_sem: s,
                 planned_seeds: None,
+                draw: Some(draw.to_string()),
+                draw_p05: range.map(|r| r.0),
+                draw_p95: range.map(|r| r.1),
             }
         })
         .collect()
 }
 
+/// One row per cell for figures and claims: the per-seed-draw row where there is one (the
+/// expected return over datasets), else the shared-draw row.
+pub fn primary(rows: &[CellRow]) -> Vec<CellRow> {
+    let mut out: Vec<CellRow> = Vec::new();
+    for r in rows {
+        match out.iter_mut().find(|o| o.same_cell(r)) {
+            Some(o) if r.draw.as_deref() == Some("per-seed") => *o = r.clone(),
+            Some(_) => {}
+            None => out.push(r.clone()),
+        }
+    }
+    out
+}
+
+impl CellRow {
+    /// Same (env, algorithm, width, N), whatever the draw.
+    pub fn same_cell(&self, o: &CellRow) -> bool {
+        self.env == o.env
+            && self.algorithm == o.algorithm
+            && self.width == o.width
+            && self.n_trajectories == o.n_trajectories
+    }
+}
+
 pub fn to_csv(rows: &[CellRow]) -> String {
     let mut s = format!("{HEADER}\n");
     for r in rows {
+        let opt = |v: Option<f64>| v.map(|v| v.to_string()).unwrap_or_default();
         s += &format!(
-            "{},{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{},{},{},{}\n",
             r.env,
             r.algorithm,
             r.width,
@@ -77,7 +139,10 @@ pub fn to_csv(rows: &[CellRow]) -> String {
             r.mean_return,
             r.normalized_mean,
             r.normalized_sem,
-            r.planned_seeds.map(|k| k.to_string()).unwrap_or_default()
+            r.planned_seeds.map(|k| k.to_string()).unwrap_or_default(),
+            r.draw.as_deref().unwrap_or(""),
+            opt(r.draw_p05),
+            opt(r.draw_p95)
         );
     }
     s
@@ -135,6 +200,9 @@ pub fn read_csv(path: &Path) -> Result<Vec<CellRow>, LabError> {
             normalized_mean: num(cm)?,
             normalized_sem: num(cse)?,
             planned_seeds: None,
+            draw: None,
+            draw_p05: None,
+            draw_p95: None,
         });
     }
     Ok(rows)

@@ -275,6 +275,9 @@ mod tests {
             normalized_mean: mean,
             normalized_sem: sem,
             planned_seeds: None,
+            draw: None,
+            draw_p05: None,
+            draw_p95: None,
         }
     }
 

@@ -1,71 +1,125 @@
-//! The report's markdown table: our cells alone, or beside a reference table's with the
-//! difference in combined standard errors (flagged beyond two).
+//! The report's markdown table: our cells alone, or beside a reference table's. A cell agrees
+//! with the reference when the difference is within max(2 combined standard errors, 0.05)
+//! (the criterion: two standard errors, with a floor for cells whose seeds all reach
+//! the same return). Where both a shared-draw and a per-seed-draw row exist, both are shown,
+//! and the reference is marked "within the draw distribution" when it lies in the per-seed
+//! rows' 5–95% range.
 
 use crate::report::cells::CellRow;
+use std::collections::BTreeMap;
 
-/// The markdown table; with a reference, adds its columns and flags cells that differ by
-/// more than two combined standard errors.
+/// Agreement floor on the normalized scale.
+pub const AGREE_FLOOR: f64 = 0.05;
+
+/// How one of our rows compares with the reference cell.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Comparison {
+    /// Difference in combined standard errors (0 when both are exact).
+    pub z: f64,
+    /// Within max(2 combined SE, [`AGREE_FLOOR`]).
+    pub agrees: bool,
+}
+
+pub fn compare(ours: &CellRow, reference: &CellRow) -> Comparison {
+    let se = (ours.normalized_sem.powi(2) + reference.normalized_sem.powi(2)).sqrt();
+    let diff = ours.normalized_mean - reference.normalized_mean;
+    Comparison {
+        z: if se > 0.0 { diff / se } else { 0.0 },
+        agrees: diff.abs() <= (2.0 * se).max(AGREE_FLOOR),
+    }
+}
+
+fn find<'a>(rows: &'a [CellRow], r: &CellRow, draw: &str) -> Option<&'a CellRow> {
+    rows.iter()
+        .find(|o| o.same_cell(r) && o.draw.as_deref().unwrap_or("shared") == draw)
+}
+
+fn mean_sem(r: &CellRow) -> String {
+    format!(
+        "{:.3} ± {:.3} (n={})",
+        r.normalized_mean, r.normalized_sem, r.seeds
+    )
+}
+
+/// The markdown table; with a reference, its column, each draw's difference and verdict,
+/// and a per-(env, algorithm) count of agreeing cells.
 pub fn markdown(rows: &[CellRow], reference: Option<&[CellRow]>) -> String {
     let mut s = String::new();
-    match reference {
-        None => {
-            s += "| env | algorithm | width | N | seeds | normalized (mean ± SEM) | mean return |\n|---|---|---|---|---|---|---|\n";
-            for r in rows {
-                s += &format!(
-                    "| {} | {} | {} | {} | {} | {:.3} ± {:.3} | {:.1} |\n",
-                    r.env,
-                    r.algorithm,
-                    r.width,
-                    r.n_trajectories,
-                    r.seeds,
-                    r.normalized_mean,
-                    r.normalized_sem,
-                    r.mean_return
-                );
-            }
+    let Some(refs) = reference else {
+        s += "| env | algorithm | width | N | draw | seeds | normalized (mean ± SEM) | mean return |\n|---|---|---|---|---|---|---|---|\n";
+        for r in rows {
+            s += &format!(
+                "| {} | {} | {} | {} | {} | {} | {:.3} ± {:.3} | {:.1} |\n",
+                r.env,
+                r.algorithm,
+                r.width,
+                r.n_trajectories,
+                r.draw.as_deref().unwrap_or(""),
+                r.seeds,
+                r.normalized_mean,
+                r.normalized_sem,
+                r.mean_return
+            );
         }
-        Some(refs) => {
-            s += "| env | algorithm | width | N | seeds | ours (mean ± SEM) | reference (mean ± SEM) | diff / combined SE |\n|---|---|---|---|---|---|---|---|\n";
-            for r in rows {
-                let p = refs.iter().find(|p| {
-                    p.env == r.env
-                        && p.algorithm == r.algorithm
-                        && p.width == r.width
-                        && p.n_trajectories == r.n_trajectories
-                });
-                let (pc, dc) = match p {
-                    Some(p) => {
-                        let se = (r.normalized_sem.powi(2) + p.normalized_sem.powi(2)).sqrt();
-                        let z = if se > 0.0 {
-                            (r.normalized_mean - p.normalized_mean) / se
-                        } else {
-                            0.0
-                        };
-                        let flag = if z.abs() > 2.0 { " **>2σ**" } else { "" };
-                        (
-                            format!(
-                                "{:.3} ± {:.3} (n={})",
-                                p.normalized_mean, p.normalized_sem, p.seeds
-                            ),
-                            format!("{z:+.1}{flag}"),
-                        )
-                    }
-                    None => ("—".to_string(), "—".to_string()),
-                };
-                s += &format!(
-                    "| {} | {} | {} | {} | {} | {:.3} ± {:.3} | {} | {} |\n",
-                    r.env,
-                    r.algorithm,
-                    r.width,
-                    r.n_trajectories,
-                    r.seeds,
-                    r.normalized_mean,
-                    r.normalized_sem,
-                    pc,
-                    dc
-                );
+        return s;
+    };
+    s += &format!(
+        "Agreement: |ours − reference| ≤ max(2 combined SE, {AGREE_FLOOR}); z = difference / combined SE. \"in draws\": the reference lies within the per-seed draws' 5–95% range.\n\n"
+    );
+    s += "| env | algorithm | width | N | reference | shared draw | z | per-seed draws | z | 5–95% of draws |\n|---|---|---|---|---|---|---|---|---|---|\n";
+    // (env, algorithm) → [shared agree, shared total, per-seed agree, per-seed total, in draws].
+    let mut groups: BTreeMap<(String, String), [usize; 5]> = BTreeMap::new();
+    let cells = crate::report::cells::primary(rows);
+    for c in &cells {
+        let p = refs.iter().find(|p| p.same_cell(c));
+        let g = groups.entry((c.env.clone(), c.algorithm.clone())).or_default();
+        let col = |draw: &str, g: &mut [usize; 5], i: usize| match (find(rows, c, draw), p) {
+            (Some(o), Some(p)) => {
+                let cmp = compare(o, p);
+                g[i + 1] += 1;
+                g[i] += cmp.agrees as usize;
+                let verdict = if cmp.agrees { "" } else { " **differs**" };
+                (mean_sem(o), format!("{:+.1}{verdict}", cmp.z))
             }
+            (Some(o), None) => (mean_sem(o), "—".into()),
+            (None, _) => ("—".into(), "—".into()),
+        };
+        let (shared, zs) = col("shared", g, 0);
+        let (per_seed, zp) = col("per-seed", g, 2);
+        let range = match (find(rows, c, "per-seed"), p) {
+            (Some(o), Some(p)) => match (o.draw_p05, o.draw_p95) {
+                (Some(lo), Some(hi)) => {
+                    let inside = (lo..=hi).contains(&p.normalized_mean);
+                    g[4] += inside as usize;
+                    format!("[{lo:.3}, {hi:.3}]{}", if inside { " in draws" } else { "" })
+                }
+                _ => "—".into(),
+            },
+            _ => "—".into(),
+        };
+        s += &format!(
+            "| {} | {} | {} | {} | {} | {shared} | {zs} | {per_seed} | {zp} | {range} |\n",
+            c.env,
+            c.algorithm,
+            c.width,
+            c.n_trajectories,
+            p.map_or_else(|| "—".to_string(), mean_sem),
+        );
+    }
+    s += "\nCells agreeing with the reference, by group:\n\n| env | algorithm | shared draw | per-seed draws | reference within the draws' 5–95% |\n|---|---|---|---|---|\n";
+    let mut total = [0usize; 5];
+    for ((env, algo), g) in &groups {
+        s += &format!(
+            "| {env} | {algo} | {}/{} | {}/{} | {}/{} |\n",
+            g[0], g[1], g[2], g[3], g[4], g[3]
+        );
+        for (t, v) in total.iter_mut().zip(g) {
+            *t += v;
         }
     }
+    s += &format!(
+        "| all | all | {}/{} | {}/{} | {}/{} |\n",
+        total[0], total[1], total[2], total[3], total[4], total[3]
+    );
     s
 }

@@ -17,16 +17,56 @@ use crate::LabError;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-/// Everything `ovi report` does: reads the records below `dir` (never modifying them),
-/// writes the report files into `out` (default `dir`), and returns the markdown and the files
-/// written.
+/// Which expert return R_E normalizes a report's returns.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Normalize {
+    /// The expert's measured deterministic return, as each record states it (default).
+    #[default]
+    Measured,
+    /// The paper's constants (CartPole 500, Acrobot −77.1, LunarLander 270, Pendulum −176.6),
+    /// as the authors' `paper-normalized-returns.csv` uses.
+    Paper,
+}
+
+impl std::str::FromStr for Normalize {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "measured" => Ok(Normalize::Measured),
+            "paper" => Ok(Normalize::Paper),
+            _ => Err(format!("unknown normalization {s:?} (known: measured, paper)")),
+        }
+    }
+}
+
+/// [`report_with`] with the expert's measured return.
 pub fn report(
     dir: &Path,
     out: Option<&Path>,
     compare: Option<&Path>,
 ) -> Result<(String, Vec<PathBuf>), LabError> {
+    report_with(dir, out, compare, Normalize::Measured)
+}
+
+/// Everything `ovi report` does: reads the records below `dir` (never modifying them),
+/// writes the report files into `out` (default `dir`), and returns the markdown and the files
+/// written.
+pub fn report_with(
+    dir: &Path,
+    out: Option<&Path>,
+    compare: Option<&Path>,
+    normalize: Normalize,
+) -> Result<(String, Vec<PathBuf>), LabError> {
     let out = out.unwrap_or(dir);
-    let (records, notes) = load_records(dir)?;
+    let (mut records, notes) = load_records(dir)?;
+    if normalize == Normalize::Paper {
+        for r in &mut records {
+            if let Some(d) = ovi_il::env_defaults(&r.env) {
+                r.expert_return = d.paper_expert_return;
+                r.normalized = (r.ret - d.r_bad) / (d.paper_expert_return - d.r_bad);
+            }
+        }
+    }
     for n in &notes {
         eprintln!("note: {n}");
     }
@@ -51,30 +91,40 @@ pub fn report(
         serde_json::to_string_pretty(&rows).unwrap_or_default().as_bytes(),
     )?;
     files.push(json);
-    let checks = claims::check(&rows);
+    // Figures and claims: one row per cell (the per-seed draws' where both exist).
+    let primary = cells::primary(&rows);
+    let checks = claims::check(&primary);
     if !checks.is_empty() {
         let claims = out.join("claims.csv");
         write_atomic(&claims, claims::to_csv(&checks).as_bytes())?;
         files.push(claims);
     }
     let reference_checks = reference.as_deref().map(claims::check);
+    let r_e = match normalize {
+        Normalize::Measured => "Normalized with R_E = the expert's measured deterministic return (`--normalize paper`: the paper's constants).\n\n",
+        Normalize::Paper => "Normalized with the paper's R_E constants (CartPole 500, Acrobot −77.1, LunarLander 270, Pendulum −176.6), not the expert's measured return.\n\n",
+    };
     let md = provenance.markdown(&notes)
+        + r_e
         + &markdown::markdown(&rows, reference.as_deref())
         + &provenance.completeness(&rows)
         + &claims::markdown(&checks, reference_checks.as_deref());
     let mdp = out.join("report.md");
     write_atomic(&mdp, md.as_bytes())?;
     files.push(mdp);
-    files.extend(figures::figures(&rows, reference.as_deref(), out)?);
+    files.extend(figures::figures(&primary, reference.as_deref(), out)?);
     Ok((md, files))
 }
 
-/// A cell's records must come from one settings group: refuses a directory that mixes
-/// records of the same cell made with different settings.
+/// A cell's records of one draw kind must come from one settings group: refuses a directory
+/// that mixes records of the same cell and draw kind made with different settings (a
+/// shared-draw and a per-seed-draw sweep of the same cells may sit side by side).
 fn refuse_mixed_settings(records: &[Record]) -> Result<(), LabError> {
-    let mut by_cell: BTreeMap<(&str, &str, usize, usize), &str> = BTreeMap::new();
+    type Cell<'a> = (&'a str, &'a str, usize, usize, &'static str);
+    let mut by_cell: BTreeMap<Cell, &str> = BTreeMap::new();
     for r in records {
-        let cell = (r.env.as_str(), r.algo.as_str(), r.width, r.n_traj);
+        let draw = cells::draw_kind(&r.offline_draw);
+        let cell = (r.env.as_str(), r.algo.as_str(), r.width, r.n_traj, draw);
         match by_cell.insert(cell, &r.settings) {
             Some(other) if other != r.settings => {
                 return Err(LabError::Invalid(format!(

@@ -115,9 +115,18 @@ impl Provenance {
             );
             for (hash, st) in &m.settings {
                 if seen.insert(hash.clone()) {
+                    let c = &st.config.common;
+                    let draw = match (&c.offline_dataset, c.offline_seed) {
+                        (Some(p), _) => format!("offline data from {}", p.display()),
+                        (None, None | Some(ovi_il::OfflineSeed::PerSeed)) => {
+                            "offline data drawn per learner seed".into()
+                        }
+                        (None, Some(k)) => format!("one offline draw (seed {k}) shared by all seeds"),
+                    };
                     s += &format!(
-                        "  - settings `{hash}`: {}, N_max {}, expert {} (sha256 {}…, return {})\n",
+                        "  - settings `{hash}`: {}, protocol {}, {draw}, N_max {}, expert {} (sha256 {}…, return {})\n",
                         st.env,
+                        c.protocol.name(),
                         st.n_max,
                         st.expert_source,
                         &st.expert_sha256[..st.expert_sha256.len().min(12)],

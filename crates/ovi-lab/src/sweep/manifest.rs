@@ -28,6 +28,9 @@ pub struct Settings {
     pub expert_source: String,
     /// SHA-256 of the expert's content ([`ovi_expert::Expert::content_bytes`]).
     pub expert_sha256: String,
+    /// SHA-256 of the offline dataset file (`common.offline_dataset`), if one is used.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub offline_dataset_sha256: Option<String>,
     /// The expert's measured deterministic return R_E (filled once the context is built).
     #[serde(default)]
     pub expert_return: Option<f64>,
@@ -43,6 +46,7 @@ impl Settings {
             "n_max": self.n_max,
             "config": self.config,
             "expert_sha256": self.expert_sha256,
+            "offline_dataset_sha256": self.offline_dataset_sha256,
         });
         let digest = Sha256::digest(canonical.to_string().as_bytes());
         hex(&digest[..8])
@@ -224,6 +228,7 @@ mod tests {
             config: IlConfig::default(),
             expert_source: "shipped".into(),
             expert_sha256: "ab".repeat(32),
+            offline_dataset_sha256: None,
             expert_return: None,
         }
     }

@@ -25,6 +25,11 @@ pub struct Record {
     /// empty in records of older ovi versions.
     #[serde(default)]
     pub settings: String,
+    /// Which offline dataset the run trained on: `per-seed` (the draw of its own seed),
+    /// `seed k` (one draw all seeds share), `given` (a file or arrays); empty in records of
+    /// older ovi versions (which all used `seed 0` unless configured otherwise).
+    #[serde(default)]
+    pub offline_draw: String,
     #[serde(rename = "return")]
     pub ret: f64,
     pub normalized: f64,
@@ -64,6 +69,7 @@ impl Record {
             n_traj: spec.n_traj,
             seed: spec.seed,
             settings: settings.to_string(),
+            offline_draw: ctx.draw.label(),
             ret: o.ret,
             normalized: o.normalized,
             expert_return: ctx.expert_return,
@@ -241,6 +247,7 @@ mod tests {
             n_traj: 1,
             seed,
             settings: "0123456789abcdef".into(),
+            offline_draw: "per-seed".into(),
             ret: 10.0,
             normalized: 0.1,
             expert_return: 500.0,

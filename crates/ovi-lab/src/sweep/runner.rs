@@ -2,6 +2,7 @@
 //! `ovi run` ([`run_single`]) and of sweeps ([`run_sweep`]: plan, resume, one shared
 //! [`EnvContext`] per env, parallel runs appending to `runs.jsonl` as they finish).
 
+use crate::dataset::build_context;
 use crate::expert::{default_expert, load_expert, ExpertAdapter};
 use crate::reference::Reference;
 use crate::sweep::lock::DirLock;
@@ -79,12 +80,13 @@ pub fn run_single(r: &SingleRun) -> Result<SingleRecord, LabError> {
         n_max: 0,
         config: r.config.clone(),
         expert_sha256: expert_sha256(&expert)?,
+        offline_dataset_sha256: dataset_sha256(&r.config.common)?,
         expert_source: source,
         expert_return: None,
     };
     let oracle = ExpertAdapter(expert);
     let t = Instant::now();
-    let ctx = EnvContext::build(r.env, &oracle, Some(r.spec.n_traj), &r.config.common)?;
+    let ctx = build_context(r.env, &oracle, Some(r.spec.n_traj), &r.config.common)?;
     let setup_s = t.elapsed().as_secs_f64();
     let settings = Settings {
         n_max: ctx.n_max,
@@ -96,6 +98,15 @@ pub fn run_single(r: &SingleRun) -> Result<SingleRecord, LabError> {
 
 fn expert_sha256(e: &ovi_expert::Expert) -> Result<String, LabError> {
     Ok(sha256_hex(&e.content_bytes()))
+}
+
+/// The hash of `common.offline_dataset`'s bytes, if set.
+fn dataset_sha256(common: &ovi_il::CommonConfig) -> Result<Option<String>, LabError> {
+    common
+        .offline_dataset
+        .as_deref()
+        .map(|p| Ok(sha256_hex(&crate::out::io::read_bytes(p)?)))
+        .transpose()
 }
 
 fn default_source(env: &str) -> String {
@@ -158,7 +169,7 @@ pub fn run_sweep(specs: &[SweepSpec], out: &Path, opts: &SweepOptions) -> Result
     let _lock = DirLock::acquire(out)?;
     let plan = plan::plan(specs)?;
     let experts = sweep_experts(specs, &plan, opts)?;
-    let mut settings = group_settings(&plan, &experts);
+    let mut settings = group_settings(&plan, &experts)?;
     let hashes: Vec<String> = settings.iter().map(Settings::hash).collect();
     if opts.force_new {
         clear_results(out)?;
@@ -240,16 +251,19 @@ fn clear_results(out: &Path) -> Result<(), LabError> {
 }
 
 /// The settings of each group: its config, its context's N_max, its env's expert.
-fn group_settings(plan: &Plan, experts: &BTreeMap<String, SweepExpert>) -> Vec<Settings> {
+fn group_settings(plan: &Plan, experts: &BTreeMap<String, SweepExpert>) -> Result<Vec<Settings>, LabError> {
     plan.groups
         .iter()
-        .map(|g| Settings {
-            env: g.env.clone(),
-            n_max: plan.contexts[g.context].n_max,
-            config: g.config.clone(),
-            expert_source: experts[&g.env].source.clone(),
-            expert_sha256: experts[&g.env].sha256.clone(),
-            expert_return: None,
+        .map(|g| {
+            Ok(Settings {
+                env: g.env.clone(),
+                n_max: plan.contexts[g.context].n_max,
+                config: g.config.clone(),
+                expert_source: experts[&g.env].source.clone(),
+                expert_sha256: experts[&g.env].sha256.clone(),
+                offline_dataset_sha256: dataset_sha256(&g.config.common)?,
+                expert_return: None,
+            })
         })
         .collect()
 }
@@ -368,7 +382,7 @@ fn build_contexts(
         used.par_iter()
             .map(|&i| {
                 let c = &plan.contexts[i];
-                EnvContext::build(&c.env, &experts[&c.env].oracle, Some(c.n_max), &c.common)
+                build_context(&c.env, &experts[&c.env].oracle, Some(c.n_max), &c.common)
                     .map_err(|e| LabError::Invalid(format!("{}: {e}", c.env)))
             })
             .collect()

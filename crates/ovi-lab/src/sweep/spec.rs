@@ -88,12 +88,16 @@ impl SweepSpec {
         Ok(spec)
     }
 
-    /// Reads a spec file; expert paths are taken relative to the file.
+    /// Reads a spec file; expert and offline dataset paths are taken relative to the file.
     pub fn load(path: &Path) -> Result<SweepSpec, LabError> {
         let text = crate::out::io::read_text(path)?;
         let mut s = Self::from_toml(&text, &path.display().to_string())?;
         let base = path.parent().unwrap_or(Path::new("."));
-        for p in s.experts.values_mut() {
+        for p in s
+            .experts
+            .values_mut()
+            .chain(s.config.common.offline_dataset.as_mut())
+        {
             if p.is_relative() {
                 *p = base.join(&*p);
             }
@@ -180,9 +184,15 @@ fn no_duplicates<T: PartialEq + std::fmt::Display>(field: &str, values: &[T]) ->
 
 /// Reads a run's config file (`ovi run --config`): the TOML tables of [`IlConfig`]
 /// (unknown keys refused), checked by [`IlConfig::validate`]; errors name the file.
+/// A relative `common.offline_dataset` is taken relative to the file.
 pub fn read_config(path: &Path) -> Result<IlConfig, LabError> {
     let text = crate::out::io::read_text(path)?;
-    IlConfig::from_toml(&text).map_err(|e| LabError::Invalid(format!("{}: {e}", path.display())))
+    let mut cfg =
+        IlConfig::from_toml(&text).map_err(|e| LabError::Invalid(format!("{}: {e}", path.display())))?;
+    if let Some(p) = cfg.common.offline_dataset.as_mut().filter(|p| p.is_relative()) {
+        *p = path.parent().unwrap_or(Path::new(".")).join(&*p);
+    }
+    Ok(cfg)
 }
 
 #[cfg(test)]

@@ -48,7 +48,9 @@ class _Learner:
         hidden_layers: int = ...,
         subsample: Optional[int] = ...,
         offline_trajectories: Optional[int] = ...,
-        offline_seed: int = ...,
+        offline_seed: Union[int, str, None] = ...,
+        offline_dataset: Optional[str] = ...,
+        protocol: str = ...,
         **config: Any,
     ) -> None: ...
     def fit(self, env: Env, expert: Expert = None, *, offline: Optional[Tuple[Any, Any]] = None) -> Policy: ...

@@ -185,7 +185,7 @@ class _Learner:
                 probe = _ovi.RustEnv(env, None)
             except ValueError:
                 raise ValueError(f"env {env!r}: unknown environment id (known: {', '.join(ENV_IDS)})") from None
-            paper = _ovi.paper_protocol(env)
+            paper = _ovi.paper_protocol(env, self.config["common"]["protocol"])
             env_id = paper["id"] if paper else probe.id
             discretize = paper["discretize"] if paper else None
             space = (_ovi.RustEnv(env_id, discretize)).observation_space
@@ -205,7 +205,7 @@ class _Learner:
         obs_shape = tuple(obs_space.shape)
         spec = getattr(env, "spec", None)
         env_id = spec.id if spec is not None else type(getattr(env, "unwrapped", env)).__name__
-        paper = _ovi.paper_protocol(env_id) if env_id in _paper_ids() else None
+        paper = _ovi.paper_protocol(env_id, self.config["common"]["protocol"]) if env_id in _paper_ids() else None
         obs_dim = int(np.prod(obs_shape)) if obs_shape else 1
         native = ("python", _bridge.FlatEnv(env, int(env.action_space.start)), obs_dim, int(env.action_space.n))
         return native, self._protocol(env_id, paper), obs_shape, int(env.action_space.n), int(env.action_space.start)
@@ -300,7 +300,9 @@ class OVI(_Learner):
         r_bad: zero point of ``record["normalized"]`` (paper envs: the paper's value).
         n_max: N_max of the offline dataset (default: the paper's, or ``n_traj``).
         **config: any field of ``[common]`` (eval_episodes, hidden_layers, subsample,
-            offline_trajectories, offline_seed) or ``[ovi]`` (inner_iterations, q_steps,
+            offline_trajectories, offline_seed: an int or "per-seed", the default;
+            offline_dataset: a dataset file; protocol: "paper", the default, or
+            "released-code") or ``[ovi]`` (inner_iterations, q_steps,
             policy_steps, eta, q_lr, policy_lr, policy_step, step_order, learner_fraction),
             checked as the CLI checks a config file.
     """

@@ -153,15 +153,12 @@ fn bad_settings_are_refused_with_the_field_named() {
 }
 
 /// The paper's headline cell: OVI at the expert's width with N = 10 on CartPole, with the
-/// authors' expert. Their 51 seeds average 0.9998 normalized (SEM 0.0002), so a mean over 3
-/// seeds below 0.9 would be far outside their spread. ~10 s per seed in the test profile.
-///
-/// KNOWN TO FAIL with the issue's protocol (offline dataset of τ_E(N_max = 10) steps): seeds
-/// 0 and 1 reach 1.0, seed 2 collapses to 0.50 (mean 0.83), so `.ci/run` skips it (open
-/// item of the cell-by-cell issue). With a 100-trajectory offline dataset (next test) all
-/// three seeds reach 1.0.
+/// authors' expert and the defaults (per-seed offline draws). Their 51 seeds average 0.9998
+/// normalized (SEM 0.0002), so a mean over 3 seeds below 0.9 would be far outside their
+/// spread. ~10 s per seed in the test profile. (With one shared draw, `offline_seed = 0`,
+/// seed 2 collapsed to 0.50: a single draw decides such cells, see docs/results.md.)
 #[test]
-#[ignore = "needs shared/reference/experts; known failure, skipped by .ci/run"]
+#[ignore = "needs shared/reference/experts; slow (~30 s)"]
 fn ovi_width64_n10_reaches_the_expert() {
     assert!(mean_ovi_width64_n10(None) > 0.9);
 }

@@ -99,17 +99,7 @@ pub fn load(path: &Path) -> Result<DatasetFile, LabError> {
         };
         (data, format!("{FORMAT} v{VERSION}"), f.collection)
     };
-    if let Some(i) = data.obs.iter().position(|v| !v.is_finite()) {
-        return Err(bad(
-            path,
-            format!(
-                "state {} (row {}, column {}) is not finite",
-                data.obs[i],
-                i / data.obs_dim,
-                i % data.obs_dim
-            ),
-        ));
-    }
+    check_finite(path, &data)?;
     if data.is_empty() {
         return Err(bad(path, "holds no samples"));
     }
@@ -119,6 +109,21 @@ pub fn load(path: &Path) -> Result<DatasetFile, LabError> {
         collection,
         sha256,
     })
+}
+
+fn check_finite(path: &Path, data: &Dataset) -> Result<(), LabError> {
+    match data.obs.iter().position(|v| !v.is_finite()) {
+        Some(i) => Err(bad(
+            path,
+            format!(
+                "state {} (row {}, column {}) is not finite",
+                data.obs[i],
+                i / data.obs_dim,
+                i % data.obs_dim
+            ),
+        )),
+        None => Ok(()),
+    }
 }
 
 /// The authors' format: `states` float32 [n, d], `actions` int64 [n] (or [n, 1]).
@@ -265,7 +270,7 @@ pub fn collect(
     let ctx = EnvContext::build(env, expert, Some(n_traj), &common)?;
     let collection = Collection {
         env: ctx.protocol.id.clone(),
-        n_traj: ctx.n_max,
+        n_traj,
         seed,
         subsample: ctx.subsample,
         expert_sha256: expert_sha256.to_string(),
@@ -275,6 +280,8 @@ pub fn collect(
 
 /// Writes `data` in ovi's format (atomically).
 pub fn save(path: &Path, data: &Dataset, collection: Option<Collection>) -> Result<(), LabError> {
+    // JSON has no NaN: a non-finite state would come back as something else.
+    check_finite(path, data)?;
     let f = NativeFile {
         format: FORMAT.into(),
         version: VERSION,

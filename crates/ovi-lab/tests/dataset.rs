@@ -1,0 +1,183 @@
+//! Offline dataset files: the authors' `torch.save` format (fixtures written by real PyTorch,
+//! `tools/gen_dataset_fixtures.py`), ovi's own format, and what a run does with them.
+
+use ovi_expert::Expert;
+use ovi_il::{Algo, CommonConfig, EnvContext, IlConfig, OfflineSeed, RunSpec};
+use ovi_lab::dataset::{build_context, collect, load, save};
+use ovi_lab::expert::ExpertAdapter;
+use std::path::{Path, PathBuf};
+
+fn fixture(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures")
+        .join(name)
+}
+
+fn cartpole_expert() -> ExpertAdapter {
+    ExpertAdapter(Expert::shipped("CartPole-v1").unwrap())
+}
+
+fn with_file(path: &Path) -> CommonConfig {
+    CommonConfig {
+        offline_dataset: Some(path.to_path_buf()),
+        ..Default::default()
+    }
+}
+
+#[test]
+fn reads_torch_save_files_bit_for_bit() {
+    let expected: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(fixture("expected.json")).unwrap()).unwrap();
+    let f = load(&fixture("cartpole_5.pt")).unwrap();
+    assert_eq!(f.format, "torch.save");
+    assert_eq!(f.data.obs_dim, 4);
+    let states: Vec<f32> = expected["states"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .flat_map(|s| s.as_array().unwrap().iter().map(|v| v.as_f64().unwrap() as f32))
+        .collect();
+    assert_eq!(f.data.obs, states);
+    let actions: Vec<usize> = expected["actions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|a| a.as_u64().unwrap() as usize)
+        .collect();
+    assert_eq!(f.data.actions, actions);
+    // Gymnasium's CartPole after reset(seed=0) and reset() is ovi's: a run's own collection
+    // from seed 0 starts at the file's first state (as the authors' released file does).
+    let e = cartpole_expert();
+    let ctx = EnvContext::build("CartPole-v1", &e, None, &CommonConfig::default()).unwrap();
+    assert_eq!(&ctx.offline.obs[..4], &f.data.obs[..4]);
+}
+
+#[test]
+fn refuses_bad_files_naming_what_is_wrong() {
+    let e = load(&fixture("bad_float64_actions.pt")).unwrap_err().to_string();
+    assert!(e.contains("actions") && e.contains("DoubleStorage"), "{e}");
+    let dir = tempfile::tempdir().unwrap();
+    let write = |name: &str, text: &str| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    };
+    let native = |obs: &str, actions: &str| {
+        format!(
+            "{{\"format\":\"ovi-offline-dataset\",\"version\":1,\"collection\":null,\"obs_dim\":2,\"obs\":{obs},\"actions\":{actions}}}"
+        )
+    };
+    for (name, text, want) in [
+        ("short.json", native("[1.0, 2.0, 3.0]", "[0, 1]"), "not actions (2) × obs_dim (2)"),
+        ("neg.json", native("[1.0, 2.0]", "[-1]"), "integer `-1`"),
+        ("empty.json", native("[]", "[]"), "no samples"),
+        ("format.json", "{\"format\":\"other\",\"version\":1,\"collection\":null,\"obs_dim\":1,\"obs\":[1.0],\"actions\":[0]}".into(), "format \"other\""),
+        ("text.json", "hello".into(), "neither a torch.save zip"),
+        ("zip.pt", "PK\u{3}\u{4}broken".into(), "zip.pt"),
+    ] {
+        let p = write(name, &text);
+        let e = load(&p).unwrap_err().to_string();
+        assert!(e.contains(want) && e.contains(name), "{name}: {e}");
+    }
+    // A file that does not fit the env it is used on.
+    let e = cartpole_expert();
+    let acrobot = build_context("Acrobot-v1", &e, None, &with_file(&fixture("cartpole_5.pt")));
+    let msg = acrobot.unwrap_err().to_string();
+    assert!(
+        msg.contains("cartpole_5.pt") && msg.contains("observations 6"),
+        "{msg}"
+    );
+    let p = write(
+        "big_action.json",
+        &native("[1.0, 2.0, 3.0, 4.0]", "[0, 7]")
+            .replace("\"obs_dim\":2", "\"obs_dim\":4")
+            .replace("[1.0, 2.0, 3.0, 4.0]", "[1.0, 2.0, 3.0, 4.0, 1.0, 2.0, 3.0, 4.0]"),
+    );
+    let msg = build_context("CartPole-v1", &e, None, &with_file(&p))
+        .unwrap_err()
+        .to_string();
+    assert!(msg.contains("action 7 of row 1"), "{msg}");
+    // NaN states are refused with their row and column, and never written.
+    let msg = load(&fixture("bad_nan.pt")).unwrap_err().to_string();
+    assert!(msg.contains("row 1, column 2"), "{msg}");
+    let mut d = load(&fixture("cartpole_5.pt")).unwrap().data;
+    d.obs[6] = f32::NAN;
+    let p = dir.path().join("nan.json");
+    let msg = save(&p, &d, None).unwrap_err().to_string();
+    assert!(msg.contains("row 1, column 2") && !p.exists(), "{msg}");
+}
+
+#[test]
+fn a_collected_file_is_the_run_s_own_collection_and_its_runs_match() {
+    let e = cartpole_expert();
+    let sha = "00".repeat(32);
+    let (data, c) = collect("CartPole-v1", &e, &sha, 10, 3, &CommonConfig::default()).unwrap();
+    assert_eq!((c.n_traj, c.seed, c.subsample), (10, 3, 25));
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("cp.json");
+    save(&p, &data, Some(c)).unwrap();
+    let f = load(&p).unwrap();
+    assert_eq!(f.data, data, "save/load round trip");
+    // The same dataset as a context that draws with seed 3 collects itself ...
+    let drawn = CommonConfig {
+        offline_seed: Some(OfflineSeed::Fixed(3)),
+        ..Default::default()
+    };
+    let own = EnvContext::build("CartPole-v1", &e, None, &drawn).unwrap();
+    assert_eq!(own.offline, data);
+    // ... so runs on the file equal runs on the draw, bit for bit.
+    let from_file = build_context("CartPole-v1", &e, None, &with_file(&p)).unwrap();
+    assert_eq!(from_file.draw.label(), "given");
+    let mut cfg = IlConfig::default();
+    cfg.spoil.iterations = Some(5);
+    for algo in [Algo::Bc, Algo::Spoil] {
+        let spec = RunSpec {
+            algo,
+            width: 4,
+            n_traj: 3,
+            seed: 1,
+        };
+        let a = ovi_il::run(&own, &e, &spec, &cfg).unwrap();
+        let b = ovi_il::run(&from_file, &e, &spec, &cfg).unwrap();
+        assert_eq!(a, b, "{algo:?}");
+    }
+    // A file collected for another N_max is refused (the prefix rule would mean another N).
+    let (small, c2) = collect("CartPole-v1", &e, &sha, 4, 0, &CommonConfig::default()).unwrap();
+    let p2 = dir.path().join("cp4.json");
+    save(&p2, &small, Some(c2)).unwrap();
+    let msg = build_context("CartPole-v1", &e, None, &with_file(&p2))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        msg.contains("collected for N = 4") && msg.contains("--n-traj 10"),
+        "{msg}"
+    );
+}
+
+/// The authors' released CartPole dataset and their expert: BC at width 64 with N = 10 is the
+/// paper's 0.99 (their loop on this file gives 1.00). Needs `../shared/reference`.
+#[test]
+#[ignore = "needs shared/reference (the authors' dataset and expert)"]
+fn the_authors_cartpole_dataset_gives_the_paper_s_bc_cell() {
+    let r = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/reference");
+    let data = r.join("offline-datasets/offline_dataset_CartPole_v1_Nmax_sub25.pt");
+    let expert = ovi_lab::expert::load_expert(r.join("experts/ppo_CartPole_v1.zip").to_str().unwrap())
+        .unwrap()
+        .1;
+    let e = ExpertAdapter(expert);
+    let ctx = build_context("CartPole-v1", &e, None, &with_file(&data)).unwrap();
+    assert_eq!(ctx.offline.len(), 200);
+    let mut total = 0.0;
+    for seed in 0..3 {
+        let spec = RunSpec {
+            algo: Algo::Bc,
+            width: 64,
+            n_traj: 10,
+            seed,
+        };
+        total += ovi_il::run(&ctx, &e, &spec, &IlConfig::default())
+            .unwrap()
+            .normalized;
+    }
+    assert!(total / 3.0 > 0.9, "mean normalized {}", total / 3.0);
+}

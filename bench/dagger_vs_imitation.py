@@ -84,7 +84,27 @@ process started with `--ovi-python`:
         bench/dagger_vs_imitation.py --ovi-python /tmp/ovivenv/bin/python \
         [--steps-per-round 20 100] [--rounds 10] [--round-steps 500] [--alpha 0.1] [--reps 3]
 
-Result: see docs/performance.md (the DAgger / imitation rows), which quotes this script's output.
+Result (2026-12-17, ovi 893de5b, 2-core machine shared with other builds and benchmarks, load
+average 4.6-9.0 during the run (5.1 at the start, 9.0 at the end), everything on core 1;
+imitation 1.0.1, SB3 2.2.1, gymnasium 0.29.1, torch 2.15.0, numpy 2.4.6, python 3.11.7 | ovi
+0.1.0 (`maturin develop --release`), gymnasium 1.4.0, numpy 2.4.6; 10 rounds, 5000 env steps on
+every side in every rep; median [min, max] of 3 reps; `--steps-per-round 20 100 --reps 3`):
+
+     K | side       | whole                  | ratio | ovi setup_s | return (evaluate / ovi's own)
+    20 | ovi rust   | 1.131 s [1.112, 1.358] | 28.5x | 0.465 s     | 500 / 500
+    20 | ovi py-env | 4.276 s [4.151, 4.798] |  7.5x | 3.264 s     | 500 / 500
+    20 | imitation  | 32.23 s [31.98, 32.57] |       |             | 500
+   100 | ovi rust   | 3.550 s [3.502, 3.897] | 30.6x | 0.453 s     | 500 / 500
+   100 | ovi py-env | 6.674 s [6.540, 6.981] | 16.3x | 3.283 s     | 500 / 500
+   100 | imitation  | 108.5 s [86.5, 114.5]  |       |             | 500
+
+Python-env path: 26 us per env step over the fit's 120 000 Python env steps (K 20 and 100 alike;
+110 000 of them are ovi's set-up); Gymnasium 1.4.0's step alone 19.1 us, so ~7 us of bridge per
+step. At small budgets ovi's fixed set-up dominates: `--rounds 2 --steps-per-round 2` took 0.54 s
+(Rust env), 4.0 s (Python env) and 2.5 s (imitation). A cProfile of one imitation run (K 20) puts
+~51% of its time in its DataLoader (collating the whole aggregate for every batch; 210 collations
+for 200 steps: one extra per round) and ~27% in SB3 `predict` calls (expert, learner and
+evaluation, one observation at a time).
 """
 
 import argparse

@@ -58,7 +58,7 @@ A cProfile of imitation's bc.train (10 full batches) puts ~85% of its time in it
 not in the gradient step; see bench/bc_vs_torch.py for a plain-PyTorch loop. Not like-for-like:
 initialisation (SB3's orthogonal init vs ovi's), SB3's ActorCriticPolicy also runs its value
 net (no gradient reaches it), and the two sides evaluate on Gymnasium 0.29 vs 1.4 CartPole.
-DAgger is not compared yet.
+DAgger: bench/dagger_vs_imitation.py (imports this script's expert loader and evaluation).
 """
 
 import argparse

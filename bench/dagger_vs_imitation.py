@@ -100,8 +100,8 @@ every side in every rep; median [min, max] of 3 reps; `--steps-per-round 20 100 
 
 Python-env path: 26 us per env step over the fit's 120 000 Python env steps (K 20 and 100 alike;
 110 000 of them are ovi's set-up); Gymnasium 1.4.0's step alone 19.1 us, so ~7 us of bridge per
-step. At small budgets ovi's fixed set-up dominates: `--rounds 2 --steps-per-round 2` took 0.54 s
-(Rust env), 4.0 s (Python env) and 2.5 s (imitation). A cProfile of one imitation run (K 20) puts
+step. At small budgets ovi's fixed set-up dominates: one rep of `--rounds 2 --steps-per-round 2` (load
+~5) took 0.54 s (Rust env), 4.0 s (Python env) and 2.5 s (imitation). A cProfile of one imitation run (K 20) puts
 ~51% of its time in its DataLoader (collating the whole aggregate for every batch; 210 collations
 for 200 steps: one extra per round) and ~27% in SB3 `predict` calls (expert, learner and
 evaluation, one observation at a time).

@@ -4,8 +4,8 @@ written, repeatable procedure (issue 17): for each unknown budget, a small grid 
 each value runs the affected algorithm's fig:gym cells of that env on held-out seeds
 (1000.., never used by the final 0–49 comparison), with per-seed offline draws and the default
 experts; each value is scored against the paper's cells (`paper-normalized-returns.csv`) by
-the number of cells that agree within max(2 combined SE, 0.05), ties broken by the smaller
-mean |z|. The best value is the `paper` protocol's (`ovi_il::env_defaults_for`), and the
+the mean |z| over the cells (z = difference / combined standard error; lower is better), ties
+broken by the number of cells that agree within max(2 combined SE, 0.05). The best value is the `paper` protocol's (`ovi_il::env_defaults_for`), and the
 scores go to `docs/protocol.md`.
 
 Unknowns searched (the release's value is always in the grid, so it can win):
@@ -14,7 +14,7 @@ Unknowns searched (the release's value is always in the grid, so it can win):
 - Pendulum-v1: `bc.steps` (released 1500; its BC group agreed in 8 of 30 cells).
 
     cargo build --release -p ovi-cli
-    python3 bench/infer_protocol.py [--seeds 3] [--out /tmp/infer] [--jobs 2]
+    python3 bench/infer_protocol.py [--seeds 10] [--out /tmp/infer] [--jobs 2]
 
 Needs only the Python standard library and `../shared/reference/paper-normalized-returns.csv`.
 """
@@ -27,7 +27,7 @@ import subprocess
 import sys
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-OVI = os.path.join(ROOT, "target", "release", "ovi")
+OVI = os.environ.get("OVI_BIN", os.path.join(ROOT, "target", "release", "ovi"))
 PAPER = os.path.join(ROOT, "..", "shared", "reference", "paper-normalized-returns.csv")
 
 # (env, algo, TOML section, field, candidate values, the released value)
@@ -62,7 +62,7 @@ def run_value(out, env, algo, section, field, value, seeds, jobs):
             f"[common]\nprotocol = \"released-code\"\n[{section}]\n{field} = {value}\n"
         )
     subprocess.run([OVI, "sweep", spec, "--out", d, "--jobs", str(jobs), "--quiet"], check=True)
-    subprocess.run([OVI, "report", d], check=True, stdout=subprocess.DEVNULL)
+    subprocess.run([OVI, "report", d], check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     with open(os.path.join(d, "report.csv")) as f:
         return list(csv.DictReader(f))
 
@@ -83,7 +83,7 @@ def score(rows, paper, env, algo):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--seeds", type=int, default=3, help="held-out seeds 1000.. per cell")
+    ap.add_argument("--seeds", type=int, default=10, help="held-out seeds 1000.. per cell")
     ap.add_argument("--out", default="/tmp/ovi-infer-protocol")
     ap.add_argument("--jobs", type=int, default=os.cpu_count())
     a = ap.parse_args()
@@ -96,7 +96,7 @@ def main():
             agree, n, mz = score(rows, paper, env, algo)
             scored.append({"value": v, "agree": agree, "cells": n, "mean_abs_z": round(mz, 2)})
             print(f"{env} {algo} {section}.{field} = {v}: {agree}/{n} cells agree, mean |z| {mz:.2f}", flush=True)
-        best = max(scored, key=lambda s: (s["agree"], -s["mean_abs_z"]))
+        best = min(scored, key=lambda s: (s["mean_abs_z"], -s["agree"]))
         result.append({"env": env, "algo": algo, "field": f"{section}.{field}", "released": released,
                        "best": best["value"], "scores": scored})
         print(f"=> {env} {section}.{field}: best {best['value']} (released {released})", flush=True)

@@ -81,7 +81,7 @@ pub fn load(path: &Path) -> Result<DatasetFile, LabError> {
                 ),
             ));
         }
-        if f.obs_dim == 0 || f.obs.len() != f.actions.len() * f.obs_dim {
+        if f.obs_dim == 0 || Some(f.obs.len()) != f.actions.len().checked_mul(f.obs_dim) {
             return Err(bad(
                 path,
                 format!(
@@ -304,12 +304,12 @@ pub fn info(f: &DatasetFile) -> String {
         d.obs_dim,
         f.sha256
     );
-    let n_actions = d.actions.iter().max().map_or(0, |m| m + 1);
-    let mut counts = vec![0usize; n_actions];
+    let mut counts = std::collections::BTreeMap::<usize, usize>::new();
     for &a in &d.actions {
-        counts[a] += 1;
+        *counts.entry(a).or_default() += 1;
     }
-    s += &format!("action counts: {counts:?}\n");
+    let counts: Vec<String> = counts.iter().map(|(a, n)| format!("{a}: {n}")).collect();
+    s += &format!("action counts: {}\n", counts.join(", "));
     for j in 0..d.obs_dim {
         let col = d.obs.iter().skip(j).step_by(d.obs_dim);
         let (lo, hi) = col.fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &v| {

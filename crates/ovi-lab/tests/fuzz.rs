@@ -1,6 +1,7 @@
 //! Fuzz targets for the sweep spec and run config TOML (`SweepSpec::from_toml`,
-//! `IlConfig::from_toml`): mutated valid files must give `Ok` or a typed error, never a panic,
-//! a huge allocation or a hang; an accepted spec plans without error. Cases:
+//! `IlConfig::from_toml`) and offline dataset files (`dataset::load`, both formats): mutated
+//! valid files must give `Ok` or a typed error, never a panic, a huge allocation or a hang;
+//! an accepted spec plans without error, an accepted dataset is finite and well shaped. Cases:
 //! `OVI_FUZZ_CASES` (default below); see `tools/fuzz/mutator.rs`.
 
 #[path = "../../../tools/fuzz/mutator.rs"]
@@ -20,6 +21,7 @@ seeds = [0, 1, 2]
 eval_episodes = 3
 subsample = 5
 offline_seed = 7
+protocol = "released-code"
 [ovi]
 inner_iterations = 50
 policy_step = "mirror-ascent"
@@ -66,6 +68,29 @@ fn fuzz_run_config() {
         let text = String::from_utf8_lossy(input);
         if let Ok(cfg) = IlConfig::from_toml(&text) {
             cfg.validate().expect("from_toml validates");
+        }
+    });
+}
+
+#[test]
+fn fuzz_dataset_files() {
+    let fixtures = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures");
+    let native = br#"{"format":"ovi-offline-dataset","version":1,"collection":{"env":"CartPole-v1","n_traj":10,"seed":0,"subsample":25,"expert_sha256":"ab"},"obs_dim":2,"obs":[0.5,-1.25,3.0,4.0],"actions":[0,1]}"#;
+    let corpus = vec![
+        std::fs::read(fixtures.join("cartpole_5.pt")).unwrap(),
+        native.to_vec(),
+    ];
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("d.pt");
+    mutator::run("dataset", &corpus, mutator::cases(2_000), |input| {
+        std::fs::write(&path, input).unwrap();
+        if let Ok(f) = ovi_lab::dataset::load(&path) {
+            let d = f.data.clone();
+            assert!(d.obs_dim > 0 && !d.is_empty());
+            assert_eq!(d.obs.len(), d.len() * d.obs_dim);
+            assert!(d.obs.iter().all(|v| v.is_finite()));
+            let info = ovi_lab::dataset::info(&ovi_lab::dataset::DatasetFile { data: d, ..f });
+            assert!(info.contains("samples:"));
         }
     });
 }

@@ -11,7 +11,8 @@
 //!   non-contiguous tensor, unknown parameter names, SAC/CnnPolicy/Box actions).
 //!
 //! Lower level: [`torch::read_state_dict`] reads any `torch.save`d state dict of f32
-//! tensors through a small non-executing pickle VM ([`pickle`]).
+//! tensors through a small non-executing pickle VM ([`pickle`]); [`torch::read_tensor_dict`]
+//! any dict of float32 and int64 tensors (the authors' offline datasets).
 //!
 //! The spaces in `data` are pickles too (gym 0.21 ones in SB3 1.x files, which current
 //! SB3 cannot load); we never run them, and read the readable JSON siblings

@@ -280,7 +280,8 @@ impl<'de> Deserialize<'de> for OfflineSeed {
 #[serde(rename_all = "kebab-case")]
 pub enum ProtocolName {
     /// The settings that produced the paper's figures where they differ from the release:
-    /// LunarLander's BC, SPOIL and DAgger budgets (inferred, `bench/infer_protocol.sh`).
+    /// LunarLander's BC, SPOIL and DAgger budgets and Pendulum's BC steps (inferred,
+    /// `bench/infer_protocol.py`; see [`env_defaults_for`]).
     #[default]
     Paper,
     /// The authors' released defaults (`gym_code/env_configs.py`, which has no LunarLander
@@ -532,18 +533,26 @@ pub fn env_defaults(id: &str) -> Option<EnvDefaults> {
 }
 
 /// [`env_defaults`] under a settings protocol. `released-code` is the table above as the
-/// release states it. `paper` differs for LunarLander only: the release has no LunarLander
-/// entry, and its generic budgets (100 BC steps, 100 SPOIL iterations, 10 DAgger steps per
-/// round) give BC width 64 0.46 even in the authors' own loop on their own dataset, against the
-/// paper's 0.99; 500 / 500 / 100 bring the paper's cells back. The values are the best of the
-/// grid `bench/infer_protocol.sh` scores against the paper on held-out seeds
-/// (`docs/protocol.md` gives the scores).
+/// release states it. `paper` differs where the paper's figures need other budgets, each the
+/// best of a grid that `bench/infer_protocol.py` scores against the paper's cells on held-out
+/// seeds (mean |z|; `docs/protocol.md` gives every score):
+/// - LunarLander: the release has no LunarLander entry, and its generic budgets (100 BC steps,
+///   100 SPOIL iterations, 10 DAgger steps per round) give BC width 64 0.46 even in the
+///   authors' own loop on their own dataset, against the paper's 0.99. Inferred: 500 / 500 / 100.
+/// - Pendulum BC: the release states 1500 steps; 500 fit the paper's cells better (mean |z|
+///   1.95 against 3.27 on 10 held-out seeds).
 pub fn env_defaults_for(id: &str, protocol: ProtocolName) -> Option<EnvDefaults> {
     let mut d = env_defaults(id)?;
-    if protocol == ProtocolName::Paper && d.id == "LunarLander-v3" {
-        d.bc_steps = 500;
-        d.spoil_iterations = 500;
-        d.dagger_steps = 100;
+    if protocol == ProtocolName::Paper {
+        match d.id {
+            "LunarLander-v3" => {
+                d.bc_steps = 500;
+                d.spoil_iterations = 500;
+                d.dagger_steps = 100;
+            }
+            "Pendulum-v1" => d.bc_steps = 500,
+            _ => {}
+        }
     }
     Some(d)
 }

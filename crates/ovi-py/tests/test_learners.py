@@ -112,6 +112,46 @@ def test_config_keywords_match_ovi_run_config(ovi_bin, tmp_path):
     assert strip(learner.record) == strip(json.loads(out))
 
 
+@pytest.mark.parametrize(
+    "kwargs, flags",
+    [
+        (dict(offline_seed=0, protocol="released-code"), ["--offline-seed", "0", "--protocol", "released-code"]),
+        (dict(offline_seed="per-seed"), []),
+        (dict(protocol="paper"), ["--offline-seed", "per-seed"]),
+    ],
+)
+def test_protocol_and_offline_draw_match_ovi_run(ovi_bin, kwargs, flags):
+    out = subprocess.run(
+        [ovi_bin, "run", "--env", "LunarLander-v3", "--algo", "bc", "--width", "4", "--n-traj", "2", "--seed", "2",
+         "--json", *flags],
+        check=True, capture_output=True, text=True,
+    ).stdout
+    learner = ovi.BC(width=4, n_traj=2, seed=2, **kwargs)
+    learner.fit("LunarLander-v3")
+    cli = json.loads(out)
+    assert strip(learner.record) == strip(cli)
+    assert cli["offline_draw"] == ("seed 0" if kwargs.get("offline_seed") == 0 else "per-seed")
+
+
+def test_offline_dataset_file_matches_ovi_run(ovi_bin, tmp_path):
+    data = tmp_path / "cp.json"
+    subprocess.run([ovi_bin, "dataset", "collect", "--env", "CartPole-v1", "--n-traj", "10", "--seed", "4",
+                    "--out", str(data)], check=True, capture_output=True)
+    out = subprocess.run(
+        [ovi_bin, "run", "--env", "CartPole-v1", "--algo", "spoil", "--width", "4", "--n-traj", "3", "--seed", "1",
+         "--json", "--offline-dataset", str(data)],
+        check=True, capture_output=True, text=True,
+    ).stdout
+    learner = ovi.SPOIL(width=4, n_traj=3, seed=1, offline_dataset=str(data))
+    learner.fit("CartPole-v1")
+    assert strip(learner.record) == strip(json.loads(out))
+    assert learner.record["offline_draw"] == "given"
+    with pytest.raises(ValueError, match="common.offline_seed"):
+        ovi.SPOIL(offline_dataset=str(data), offline_seed=3)
+    with pytest.raises(ValueError, match="per-seed"):
+        ovi.BC(offline_seed="sometimes")
+
+
 def test_record_fields_and_predict(rust_record):
     learner = ovi.OVI(width=4, n_traj=2, seed=1)
     policy = learner.fit("CartPole-v1")

@@ -216,15 +216,23 @@ fn absolute(p: &Path) -> Result<PathBuf, LabError> {
     std::path::absolute(p).map_err(io_err(p))
 }
 
-/// The text of the spec copy the tasks read: the file as written, unless its `[experts]`
-/// names relative paths (relative to the spec's directory), which are made absolute.
+/// The text of the spec copy the tasks read: the file as written, unless its `[experts]` or
+/// `[common] offline_dataset` name relative paths (relative to the spec's directory), which
+/// are made absolute.
 fn spec_copy(text: &str, spec_dir: &Path, origin: &str) -> Result<String, LabError> {
     let mut table: toml::Table = toml::from_str(text).map_err(|e| invalid(format!("{origin}: {e}")))?;
-    let Some(toml::Value::Table(experts)) = table.get_mut("experts") else {
-        return Ok(text.to_string());
-    };
+    let mut paths: Vec<&mut toml::Value> = Vec::new();
+    for (section, t) in table.iter_mut() {
+        if let toml::Value::Table(t) = t {
+            match section.as_str() {
+                "experts" => paths.extend(t.iter_mut().map(|(_, v)| v)),
+                "common" => paths.extend(t.get_mut("offline_dataset")),
+                _ => {}
+            }
+        }
+    }
     let mut changed = false;
-    for (_, v) in experts.iter_mut() {
+    for v in paths {
         if let toml::Value::String(p) = v {
             if Path::new(p.as_str()).is_relative() {
                 *p = absolute(&spec_dir.join(p.as_str()))?.display().to_string();
@@ -237,7 +245,7 @@ fn spec_copy(text: &str, spec_dir: &Path, origin: &str) -> Result<String, LabErr
     }
     let body = toml::to_string(&table).map_err(|e| invalid(format!("{origin}: {e}")))?;
     Ok(format!(
-        "# {origin}, copied by `ovi sweep slurm` with its [experts] paths made absolute.\n{body}"
+        "# {origin}, copied by `ovi sweep slurm` with its relative paths made absolute.\n{body}"
     ))
 }
 

@@ -257,6 +257,11 @@ fn relative_expert_paths_in_the_spec_copy_become_absolute() {
     assert_eq!(spec.experts["CartPole-v1"], PathBuf::from(want));
     let abs = format!("{SPEC}[experts]\n\"CartPole-v1\" = \"/e/cart.json\"\n");
     assert_eq!(spec_copy(&abs, t.path(), "s.toml").unwrap(), abs);
+    // The offline dataset file too.
+    let text = format!("{SPEC}[common]\noffline_dataset = \"d/cp.pt\"\n");
+    let c = spec_copy(&text, t.path(), "s.toml").unwrap();
+    let spec = SweepSpec::from_toml(&c, "copy").unwrap();
+    assert_eq!(spec.config.common.offline_dataset, Some(t.path().join("d/cp.pt")));
 }
 
 #[test]

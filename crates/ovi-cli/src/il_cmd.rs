@@ -248,9 +248,9 @@ pub fn run(a: RunArgs) -> Result<()> {
         output::println(&v.to_string())?;
     } else {
         output::println(&format!(
-            "{} {} width {} N {} seed {}: return {:.1} (normalized {:.3}; expert {:.1}), {} expert queries, {} offline samples, {} env steps, {:.2} s (+ {:.2} s measuring the expert and collecting the offline data)",
+            "{} {} width {} N {} seed {}: return {:.1} (normalized {:.3}; expert {:.1}), {} expert queries, {} offline samples (draw: {}; protocol {}), {} env steps, {:.2} s (+ {:.2} s measuring the expert and collecting the offline data)",
             algo.paper_name(), d.id, a.width, a.n_traj, a.seed, rec.ret, rec.normalized, rec.expert_return,
-            rec.expert_queries, rec.offline_samples, rec.env_steps, rec.wall_s, setup_s
+            rec.expert_queries, rec.offline_samples, rec.offline_draw, cfg.common.protocol.name(), rec.env_steps, rec.wall_s, setup_s
         ))?;
     }
     Ok(())

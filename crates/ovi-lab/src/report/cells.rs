@@ -29,8 +29,9 @@ pub struct CellRow {
     /// `shared` or `per-seed` (`None`: a reference table's cell).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub draw: Option<String>,
-    /// Per-seed draws: the 5% and 95% quantiles of the seeds' normalized returns, each one
-    /// learner on one draw (so the range holds the learner's variance besides the draw's).
+    /// Per-seed draws (OVI, SPOIL, BC; DAgger reads no offline data): the 5% and 95% quantiles
+    /// of the seeds' normalized returns, each one learner on one draw (so the range holds the
+    /// learner's variance besides the draw's).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub draw_p05: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -81,7 +82,8 @@ pub fn aggregate(records: &[Record]) -> Vec<CellRow> {
         .map(|((env, algorithm, width, n, draw), rs)| {
             let mut norm: Vec<f64> = rs.iter().map(|r| r.normalized).collect();
             let (m, s) = mean_sem(&norm);
-            let per_seed = draw == "per-seed";
+            // DAgger never reads the offline data: its seeds' spread is no draw distribution.
+            let per_seed = draw == "per-seed" && algorithm != ovi_il::Algo::Dagger.paper_name();
             let range = per_seed.then(|| (quantile(&mut norm, 0.05), quantile(&mut norm, 0.95)));
             CellRow {
                 env,

@@ -123,3 +123,97 @@ pub fn markdown(rows: &[CellRow], reference: Option<&[CellRow]>) -> String {
     );
     s
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::report::cells::{aggregate, primary};
+    use crate::sweep::record::Record;
+
+    fn rec(algo: &str, draw: &str, seed: u64, normalized: f64) -> Record {
+        Record {
+            env: "CartPole-v1".into(),
+            algo: algo.into(),
+            width: 4,
+            n_traj: 1,
+            seed,
+            settings: draw.into(),
+            offline_draw: draw.into(),
+            ret: normalized * 492.0 + 8.0,
+            normalized,
+            expert_return: 500.0,
+            tau_e: 500,
+            expert_queries: 0,
+            offline_samples: 20,
+            env_steps: 0,
+            dataset_size: 20,
+            eval_returns: vec![],
+            wall_s: 0.0,
+        }
+    }
+
+    /// A shared-draw and a per-seed sweep of one cell: two rows, both shown against the
+    /// reference, the per-seed one used for figures and claims, its 5–95% range checked.
+    #[test]
+    fn both_draws_are_compared_and_the_draw_range_is_checked() {
+        let mut records: Vec<Record> = (0..20).map(|s| rec("bc", "seed 0", s, 0.98)).collect();
+        records.extend((0..20).map(|s| rec("bc", "per-seed", s, s as f64 / 19.0)));
+        records.extend((0..20).map(|s| rec("dagger", "per-seed", s, s as f64 / 19.0)));
+        let rows = aggregate(&records);
+        assert_eq!(rows.len(), 3);
+        let ps = rows
+            .iter()
+            .find(|r| r.draw.as_deref() == Some("per-seed") && r.algorithm == "BC")
+            .unwrap();
+        assert!((ps.draw_p05.unwrap() - 0.05).abs() < 1e-12, "{:?}", ps.draw_p05);
+        assert!((ps.draw_p95.unwrap() - 0.95).abs() < 1e-12, "{:?}", ps.draw_p95);
+        let dagger = rows.iter().find(|r| r.algorithm == "DAgger").unwrap();
+        assert_eq!(dagger.draw_p05, None, "DAgger reads no offline draw");
+        let p = primary(&rows);
+        assert_eq!(p.len(), 2);
+        assert!(p.iter().all(|r| r.draw.as_deref() == Some("per-seed")));
+        let mut reference = ps.clone();
+        reference.draw = None;
+        reference.normalized_mean = 0.9;
+        reference.normalized_sem = 0.001;
+        let md = markdown(&rows, Some(&[reference]));
+        // The shared draw (0.98) agrees with 0.9 only within 0.05 + 2 SE: it does not; the
+        // per-seed mean 0.5 does not either, but 0.9 lies within the draws' range.
+        let line = md.lines().find(|l| l.starts_with("| CartPole-v1 | BC")).unwrap();
+        assert!(
+            line.contains("0.980 ± 0.000 (n=20)") && line.contains("in draws"),
+            "{line}"
+        );
+        assert_eq!(line.matches("**differs**").count(), 2, "{line}");
+        assert!(md.contains("| CartPole-v1 | BC | 0/1 | 0/1 | 1/1 |"), "{md}");
+    }
+
+    #[test]
+    fn agreement_is_within_two_combined_se_or_the_floor() {
+        let mut a = CellRow {
+            env: "E".into(),
+            algorithm: "BC".into(),
+            width: 2,
+            n_trajectories: 1,
+            seeds: 50,
+            mean_return: 0.0,
+            normalized_mean: 0.50,
+            normalized_sem: 0.0,
+            planned_seeds: None,
+            draw: None,
+            draw_p05: None,
+            draw_p95: None,
+        };
+        let mut b = a.clone();
+        b.normalized_mean = 0.549;
+        assert!(compare(&a, &b).agrees, "within the 0.05 floor");
+        b.normalized_mean = 0.56;
+        assert!(!compare(&a, &b).agrees);
+        a.normalized_sem = 0.03;
+        b.normalized_sem = 0.04;
+        b.normalized_mean = 0.50 + 0.099;
+        assert!(compare(&a, &b).agrees, "within 2 × 0.05");
+        b.normalized_mean = 0.50 + 0.101;
+        assert!(!compare(&a, &b).agrees);
+    }
+}

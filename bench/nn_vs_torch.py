@@ -3,10 +3,14 @@
 batch 1430, w ∈ {2, 8, 64}: PyTorch (torch.set_num_threads(1)) vs ovi-nn, same run.
 
     python3 -m venv /tmp/venv-nn && /tmp/venv-nn/bin/pip install torch
-    /tmp/venv-nn/bin/python bench/nn_vs_torch.py [--widths 2 8 64]
+    taskset -c 1 /tmp/venv-nn/bin/python bench/nn_vs_torch.py [--widths 2 8 64] [--reps 3]
 
-ovi-nn's side is `cargo bench -p ovi-nn --bench step -- <w>` (built once first); for each
-width PyTorch and ovi-nn run back to back. Both report the median of 7 blocks of ~0.2 s, in wall-clock and thread-CPU time.
+ovi-nn's side is `cargo bench -p ovi-nn --bench step -- <w>` (built once first; its process
+inherits the pinning). Pairs are interleaved: for each of `--reps` repetitions and each width,
+PyTorch's measurement then ovi-nn's, so load hits both sides alike; each measurement is the
+median of 7 blocks of ~0.2 s, in wall-clock and thread-CPU time; the script prints the median
+and range over the repetitions of each side and of the per-pair ratio, and the load average
+before each pair.
 """
 import argparse
 import os
@@ -65,20 +69,39 @@ def ovi_ms_per_step(w):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--widths", type=int, nargs="+", default=[2, 8, 64])
+    ap.add_argument("--reps", type=int, default=3)
     args = ap.parse_args()
     torch.set_num_threads(1)
     subprocess.run(["cargo", "bench", "-q", "-p", "ovi-nn", "--bench", "step", "--no-run"], cwd=ROOT, check=True)
     print(f"torch {torch.__version__}, threads={torch.get_num_threads()}, batch 1430, [4→w→w→2] tanh, Adam + cross-entropy")
-    print("load average before: %.2f %.2f %.2f (2 cores; other jobs inflate both sides)" % os.getloadavg())
+    print(f"CPU affinity {sorted(os.sched_getaffinity(0))}; {args.reps} interleaved pairs per width")
     print("wall = median wall-clock ms/step; cpu = median thread-CPU ms/step (excludes time")
     print("other processes held the core, so it is the steadier number on a shared machine)")
-    print(f"{'w':>4} {'torch wall':>11} {'ovi wall':>9} {'ratio':>7}   {'torch cpu':>10} {'ovi cpu':>8} {'ratio':>7}")
-    for w in args.widths:
-        t, tc = torch_ms_per_step(w)
-        o, oc = ovi_ms_per_step(w)
-        print(f"{w:>4} {t:>11.4f} {o:>9.4f} {t / o:>6.1f}x   {tc:>10.4f} {oc:>8.4f} {tc / oc:>6.1f}x")
-    print("load average after:  %.2f %.2f %.2f" % os.getloadavg())
+    print(f"{'rep':>3} {'w':>4} {'torch wall':>11} {'ovi wall':>9} {'ratio':>7}   {'torch cpu':>10} {'ovi cpu':>8} {'ratio':>7}  load")
+    res = {w: [] for w in args.widths}
+    for rep in range(args.reps):
+        for w in args.widths:
+            load = "%.2f %.2f %.2f" % os.getloadavg()
+            t, tc = torch_ms_per_step(w)
+            o, oc = ovi_ms_per_step(w)
+            res[w].append((t, o, tc, oc))
+            print(f"{rep:>3} {w:>4} {t:>11.4f} {o:>9.4f} {t / o:>6.1f}x   {tc:>10.4f} {oc:>8.4f} {tc / oc:>6.1f}x  {load}",
+                  flush=True)
 
+    def med(xs):
+        return f"{statistics.median(xs):.4f} [{min(xs):.4f}–{max(xs):.4f}]"
+
+    def medr(xs):
+        return f"{statistics.median(xs):.1f}x [{min(xs):.1f}–{max(xs):.1f}]"
+
+    print("median [range] over the pairs, ms/step:")
+    for w in args.widths:
+        r = res[w]
+        print(f"  w={w:<3} wall: torch {med([x[0] for x in r])} ovi {med([x[1] for x in r])}"
+              f" ratio {medr([x[0] / x[1] for x in r])}")
+        print(f"  {'':5} cpu:  torch {med([x[2] for x in r])} ovi {med([x[3] for x in r])}"
+              f" ratio {medr([x[2] / x[3] for x in r])}")
+    print("load average after:  %.2f %.2f %.2f" % os.getloadavg())
 
 if __name__ == "__main__":
     main()

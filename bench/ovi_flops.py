@@ -31,6 +31,7 @@ labels in the first round (high) or the last (low) printed beside it.
 import argparse
 import json
 import os
+import resource
 import statistics
 import subprocess
 
@@ -72,18 +73,25 @@ def main():
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--reps", type=int, default=3)
     ap.add_argument("--core", default="1")
+    ap.add_argument("--nice", type=int, default=0, help="nice -n NICE for both (negative needs root)")
     a = ap.parse_args()
-    pin = ["taskset", "-c", a.core]
+    pin = ["nice", "-n", str(a.nice), "taskset", "-c", a.core]
+    best = 0.0
     for rep in range(a.reps):
         load = loadavg()
         peak = json.loads(subprocess.run(pin + [a.peak, "--json"], capture_output=True, text=True,
                                          check=True).stdout)["best_gflops"]
         print(f"rep {rep}: FMA peak {peak:.1f} GFLOP/s (tools/fma-peak, core {a.core}, load {load})", flush=True)
+        # The peak is a ceiling: other jobs can only lower a measurement, so the session's best counts.
+        peak = best = max(best, peak)
         load = loadavg()
+        r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
         rec = json.loads(subprocess.run(
             pin + [a.ovi, "run", "--env", "CartPole-v1", "--algo", "ovi", "--width", str(a.width),
                    "--n-traj", str(a.n_traj), "--seed", str(a.seed), "--json"],
             capture_output=True, text=True, check=True).stdout)
+        r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu = r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime
         rows, lo, hi = ovi_rows(rec, a.n_traj)
         f = run_flop(a.width, rows)
         g = f / rec["wall_s"] / 1e9
@@ -91,6 +99,10 @@ def main():
         print(f"rep {rep}: ovi run w={a.width} N={a.n_traj}: Σ rows {sum(rows):.0f} ({lo:.0f}–{hi:.0f}),"
               f" {f / 1e9:.1f} GFLOP in wall_s {rec['wall_s']:.2f} s = {g:.1f} GFLOP/s ({glo:.1f}–{ghi:.1f})"
               f" = {100 * g / peak:.1f}% of peak (load {load})", flush=True)
+        # Under load wall_s counts time other jobs held the core; the process's CPU time
+        # (set-up and start included, so this rate is a lower bound) does not.
+        print(f"rep {rep}:   per CPU second: process CPU {cpu:.2f} s (set-up included) ->"
+              f" ≥ {f / cpu / 1e9:.1f} GFLOP/s = ≥ {100 * f / cpu / 1e9 / peak:.1f}% of peak", flush=True)
 
 
 if __name__ == "__main__":

@@ -128,12 +128,19 @@ def numpy_greedy(params):
     return act
 
 
-def worker(width, seeds, pad):
+def worker(width, seeds, pad, cache):
     import gymnasium as gym
     import numpy as np
     import jax
     import jax.numpy as jnp
     import optax
+
+    if cache:
+        # JAX's persistent compilation cache: a later process with the same shapes loads the
+        # compiled programs instead of compiling them.
+        jax.config.update("jax_compilation_cache_dir", cache)
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0)
+        jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
 
     t_setup = time.perf_counter()
     expert = P.Expert()
@@ -257,27 +264,36 @@ def main():
     ap.add_argument("--reps", type=int, default=3)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--seeds", type=int, default=1, help="1: one run; >1: seeds 0..S−1, vmap vs ovi sweep")
+    ap.add_argument("--nice", type=int, default=0,
+                    help="run both sides under `nice -n NICE` (negative: ahead of other jobs; needs root)")
     ap.add_argument("--core", default="1", help="taskset -c CORES for both sides")
     ap.add_argument("--jobs", type=int, default=1, help="ovi sweep --jobs (match the cores of --core)")
     ap.add_argument("--pad", type=int, default=0,
                     help="JAX side: pad each round's rows up to a multiple of PAD (zero-weight rows; fewer"
                          " distinct shapes, so fewer compiles, for more FLOPs); 0 = exact rows")
+    ap.add_argument("--cache", default="",
+                    help="JAX side: persistent compilation cache DIR (warmed by one untimed worker run first)")
     ap.add_argument("--worker", action="store_true")
     ap.add_argument("--width", type=int, default=64)
     args = ap.parse_args()
     if args.worker:
         seeds = [args.seed] if args.seeds == 1 else list(range(args.seeds))
-        worker(args.width, seeds, args.pad)
+        worker(args.width, seeds, args.pad, args.cache)
         return
-    pin = ["taskset", "-c", args.core]
-    print(f"ovi {args.ovi}; JAX ({sys.executable}); both pinned: taskset -c {args.core}; seeds {args.seeds};"
+    pin = ["nice", "-n", str(args.nice), "taskset", "-c", args.core]
+    print(f"ovi {args.ovi}; JAX ({sys.executable}); both pinned: nice -n {args.nice} taskset -c {args.core}; seeds {args.seeds};"
           f" JAX rows padded to a multiple of {args.pad or 1}"
+          + (f"; JAX persistent compilation cache {args.cache} (warm)" if args.cache else "")
           + (f"; ovi sweep --jobs {args.jobs}" if args.seeds > 1 else ""))
     print("process = whole process (start + imports + set-up + runs, JAX compile included);")
     print("run = ovi's wall_s scope (roll-outs + training + evaluation; summed over a sweep's runs)")
     with tempfile.TemporaryDirectory() as tmp:
         for w in args.widths:
             o, j = [], []
+            if args.cache:  # warm the cache (untimed)
+                subprocess.run(pin + [sys.executable, os.path.abspath(__file__), "--worker", "--width", str(w),
+                                      "--seed", str(args.seed), "--seeds", str(args.seeds), "--pad", str(args.pad),
+                                      "--cache", args.cache], check=True, capture_output=True)
             for rep in range(args.reps):
                 r = ovi_side(args, w, args.seeds, pin, tmp)
                 o.append(r)
@@ -285,7 +301,7 @@ def main():
                       f"  setup {r['setup']:.2f} s  normalized {r['normalized']:.3f}  load {r['load']}", flush=True)
                 t, cpu, out, load = timed(pin + [sys.executable, os.path.abspath(__file__), "--worker", "--width",
                                                  str(w), "--seed", str(args.seed), "--seeds", str(args.seeds),
-                                                 "--pad", str(args.pad)])
+                                                 "--pad", str(args.pad), "--cache", args.cache])
                 r = json.loads(out.strip().splitlines()[-1])
                 j.append(dict(process=t, cpu=cpu, run=r["wall_s"], compile=r["compile_s"], exe=r["train_s"]))
                 print(f"w={w} rep {rep} jax process {t:7.2f} s (CPU {cpu:7.2f})  run {r['wall_s']:7.2f} s"

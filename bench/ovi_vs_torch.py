@@ -150,6 +150,8 @@ def main():
     ap.add_argument("--widths", type=int, nargs="+", default=[64, 2])
     ap.add_argument("--reps", type=int, default=3)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--nice", type=int, default=0,
+                    help="run both sides under `nice -n NICE` (negative: ahead of other jobs; needs root)")
     ap.add_argument("--core", default="1", help="taskset -c CORE for both sides")
     ap.add_argument("--adam", default="auto", choices=["auto", "single", "foreach", "fused"],
                     help="torch.optim.Adam variant; auto: single-tensor at width ≤ 8, foreach above (the faster of the two in a check on this CPU; fused was slower at both widths)")
@@ -159,8 +161,8 @@ def main():
     if args.worker:
         worker(args.width, args.seed, args.adam)
         return
-    pin = ["taskset", "-c", args.core]
-    print(f"ovi {args.ovi}; PyTorch lean loop ({sys.executable}); both pinned: taskset -c {args.core}, one thread")
+    pin = ["nice", "-n", str(args.nice), "taskset", "-c", args.core]
+    print(f"ovi {args.ovi}; PyTorch lean loop ({sys.executable}); both pinned: nice -n {args.nice} taskset -c {args.core}, one thread")
     print("process = whole process (start + imports + set-up + run); run = ovi's wall_s scope")
     print("(roll-outs + training + evaluation), the worker's own clock on the same part")
     for w in args.widths:

@@ -30,7 +30,7 @@ same part, compile included, compile also separately).
 
     /tmp/benchvenv/bin/pip install 'jax[cpu]' optax gymnasium numpy
     /tmp/benchvenv/bin/python bench/ovi_vs_jax.py [--widths 64 2] [--reps 3] [--core 1]
-    /tmp/benchvenv/bin/python bench/ovi_vs_jax.py --seeds 50 --widths 2 --reps 1 [--cores 1]
+    /tmp/benchvenv/bin/python bench/ovi_vs_jax.py --seeds 50 --widths 2 --reps 3 [--core 0,1 --jobs 2]
 """
 import argparse
 import json

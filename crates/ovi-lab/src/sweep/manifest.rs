@@ -38,13 +38,19 @@ pub struct Settings {
 
 impl Settings {
     /// 16 hex digits of SHA-256 over the canonical JSON of what determines a record
-    /// (env, N_max, config, expert hash; not the source path or the measured return).
+    /// (env, N_max, config, expert and dataset hashes; not the source path or the measured
+    /// return).
     pub fn hash(&self) -> String {
+        // `offline_seed` unset is per-seed draws: the same runs, so the same hash.
+        let mut config = self.config.clone();
+        if config.common.offline_seed == Some(ovi_il::OfflineSeed::PerSeed) {
+            config.common.offline_seed = None;
+        }
         let canonical = serde_json::json!({
             "format": FORMAT,
             "env": self.env,
             "n_max": self.n_max,
-            "config": self.config,
+            "config": config,
             "expert_sha256": self.expert_sha256,
             "offline_dataset_sha256": self.offline_dataset_sha256,
         });
@@ -241,6 +247,15 @@ mod tests {
         b.expert_return = Some(500.0);
         assert_eq!(a.hash(), b.hash());
         assert_eq!(a.hash().len(), 16);
+        // Per-seed draws, whether written or the default, are the same runs.
+        b.config.common.offline_seed = Some(ovi_il::OfflineSeed::PerSeed);
+        assert_eq!(a.hash(), b.hash());
+        b.config.common.offline_seed = Some(ovi_il::OfflineSeed::Fixed(0));
+        assert_ne!(a.hash(), b.hash());
+        b.config.common.offline_seed = None;
+        b.offline_dataset_sha256 = Some("cd".repeat(32));
+        assert_ne!(a.hash(), b.hash());
+        b.offline_dataset_sha256 = None;
         b.config.bc.lr = 0.01;
         b.n_max = 37;
         assert_ne!(a.hash(), b.hash());

@@ -4,6 +4,7 @@ returns a `Policy` with Stable-Baselines3's `predict`; `.record` is the run reco
 from __future__ import annotations
 
 import json
+import os
 from typing import Any, Callable, Dict, List, Optional, Tuple, Union
 
 import numpy as np
@@ -21,6 +22,12 @@ def _is_int(v: Any) -> bool:
 def _check_value(dotted: str, default: Any, v: Any) -> Any:
     """Type-checks one config value against its default's type (TypeError), returning it
     as plain Python."""
+    if dotted == "common.offline_seed" and isinstance(v, str):
+        return v  # "per-seed"; other strings are refused by the Rust check with its message
+    if dotted == "common.offline_dataset":
+        if v is not None and not isinstance(v, (str, os.PathLike)):
+            raise TypeError(f"{dotted} must be a path (str or os.PathLike) or None, not {type(v).__name__}")
+        return None if v is None else os.fspath(v)
     if isinstance(default, str):
         if not isinstance(v, str):
             raise TypeError(f"{dotted} must be a str, not {type(v).__name__}")
@@ -185,7 +192,7 @@ class _Learner:
                 probe = _ovi.RustEnv(env, None)
             except ValueError:
                 raise ValueError(f"env {env!r}: unknown environment id (known: {', '.join(ENV_IDS)})") from None
-            paper = _ovi.paper_protocol(env, self.config["common"]["protocol"])
+            paper = _ovi.paper_protocol(env, self.config["common"].get("protocol", "paper"))
             env_id = paper["id"] if paper else probe.id
             discretize = paper["discretize"] if paper else None
             space = (_ovi.RustEnv(env_id, discretize)).observation_space
@@ -205,7 +212,7 @@ class _Learner:
         obs_shape = tuple(obs_space.shape)
         spec = getattr(env, "spec", None)
         env_id = spec.id if spec is not None else type(getattr(env, "unwrapped", env)).__name__
-        paper = _ovi.paper_protocol(env_id, self.config["common"]["protocol"]) if env_id in _paper_ids() else None
+        paper = _ovi.paper_protocol(env_id, self.config["common"].get("protocol", "paper")) if env_id in _paper_ids() else None
         obs_dim = int(np.prod(obs_shape)) if obs_shape else 1
         native = ("python", _bridge.FlatEnv(env, int(env.action_space.start)), obs_dim, int(env.action_space.n))
         return native, self._protocol(env_id, paper), obs_shape, int(env.action_space.n), int(env.action_space.start)

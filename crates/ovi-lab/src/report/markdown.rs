@@ -67,13 +67,14 @@ pub fn markdown(rows: &[CellRow], reference: Option<&[CellRow]>) -> String {
         "Agreement: |ours − reference| ≤ max(2 combined SE, {AGREE_FLOOR}); z = difference / combined SE. \"in draws\": the reference lies within the per-seed draws' 5–95% range.\n\n"
     );
     s += "| env | algorithm | width | N | reference | shared draw | z | per-seed draws | z | 5–95% of draws |\n|---|---|---|---|---|---|---|---|---|---|\n";
-    // (env, algorithm) → [shared agree, shared total, per-seed agree, per-seed total, in draws].
-    let mut groups: BTreeMap<(String, String), [usize; 5]> = BTreeMap::new();
+    // (env, algorithm) → [shared agree, shared total, per-seed agree, per-seed total, in draws,
+    // cells with a draw range].
+    let mut groups: BTreeMap<(String, String), [usize; 6]> = BTreeMap::new();
     let cells = crate::report::cells::primary(rows);
     for c in &cells {
         let p = refs.iter().find(|p| p.same_cell(c));
         let g = groups.entry((c.env.clone(), c.algorithm.clone())).or_default();
-        let col = |draw: &str, g: &mut [usize; 5], i: usize| match (find(rows, c, draw), p) {
+        let col = |draw: &str, g: &mut [usize; 6], i: usize| match (find(rows, c, draw), p) {
             (Some(o), Some(p)) => {
                 let cmp = compare(o, p);
                 g[i + 1] += 1;
@@ -91,6 +92,7 @@ pub fn markdown(rows: &[CellRow], reference: Option<&[CellRow]>) -> String {
                 (Some(lo), Some(hi)) => {
                     let inside = (lo..=hi).contains(&p.normalized_mean);
                     g[4] += inside as usize;
+                    g[5] += 1;
                     format!("[{lo:.3}, {hi:.3}]{}", if inside { " in draws" } else { "" })
                 }
                 _ => "—".into(),
@@ -107,19 +109,30 @@ pub fn markdown(rows: &[CellRow], reference: Option<&[CellRow]>) -> String {
         );
     }
     s += "\nCells agreeing with the reference, by group:\n\n| env | algorithm | shared draw | per-seed draws | reference within the draws' 5–95% |\n|---|---|---|---|---|\n";
-    let mut total = [0usize; 5];
+    let mut total = [0usize; 6];
+    let frac = |a: usize, n: usize| {
+        if n == 0 {
+            "—".to_string()
+        } else {
+            format!("{a}/{n}")
+        }
+    };
     for ((env, algo), g) in &groups {
         s += &format!(
-            "| {env} | {algo} | {}/{} | {}/{} | {}/{} |\n",
-            g[0], g[1], g[2], g[3], g[4], g[3]
+            "| {env} | {algo} | {} | {} | {} |\n",
+            frac(g[0], g[1]),
+            frac(g[2], g[3]),
+            frac(g[4], g[5])
         );
         for (t, v) in total.iter_mut().zip(g) {
             *t += v;
         }
     }
     s += &format!(
-        "| all | all | {}/{} | {}/{} | {}/{} |\n",
-        total[0], total[1], total[2], total[3], total[4], total[3]
+        "| all | all | {} | {} | {} |\n",
+        frac(total[0], total[1]),
+        frac(total[2], total[3]),
+        frac(total[4], total[5])
     );
     s
 }
@@ -186,6 +199,8 @@ mod tests {
         );
         assert_eq!(line.matches("**differs**").count(), 2, "{line}");
         assert!(md.contains("| CartPole-v1 | BC | 0/1 | 0/1 | 1/1 |"), "{md}");
+        // DAgger has no reference here; a group without a range shows "—".
+        assert!(md.contains("| all | all | 0/1 | 0/1 | 1/1 |"), "{md}");
     }
 
     #[test]

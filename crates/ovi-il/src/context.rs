@@ -102,7 +102,8 @@ pub struct EnvContext {
     pub n_max: usize,
     /// The offline expert dataset: τ_E(N_max) env steps of the stochastic expert from the
     /// draw's seed, every f-th state of each episode labelled with the action the expert
-    /// took. With per-seed draws it is seed 0's draw (other seeds' are in `draws`).
+    /// took. With per-seed draws it is seed 0's draw (the others are collected on first use,
+    /// see [`OfflineDraw::PerSeed`]).
     pub offline: Dataset,
     /// Which offline dataset each learner seed trains on.
     pub draw: OfflineDraw,
@@ -299,6 +300,14 @@ impl EnvContext {
                 return Err(IlError::Invalid(format!(
                     "offline dataset: observations of {} values, env {env_id} has {obs_dim}",
                     d.obs_dim
+                )));
+            }
+            if let Some(i) = d.obs.iter().position(|v| !v.is_finite()) {
+                return Err(IlError::Invalid(format!(
+                    "offline dataset: state {} (row {}, column {}) is not finite",
+                    d.obs[i],
+                    i / obs_dim,
+                    i % obs_dim
                 )));
             }
             if let Some(a) = d.actions.iter().find(|&&a| a >= n_actions) {

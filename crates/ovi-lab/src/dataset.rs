@@ -151,6 +151,9 @@ fn read_torch(path: &Path, bytes: &[u8]) -> Result<Dataset, LabError> {
             ),
         ));
     };
+    if *d == 0 {
+        return Err(bad(path, "\"states\" has 0 values per row"));
+    }
     let TensorData::I64(acts) = &actions.data else {
         return Err(bad(path, "\"actions\" must be an int64 tensor"));
     };

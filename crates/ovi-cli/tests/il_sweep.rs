@@ -96,8 +96,14 @@ fn records_do_not_depend_on_jobs() {
         .lines()
         .find(|l| l.starts_with("| CartPole-v1 | OVI | 4 | 2 |"))
         .unwrap_or_else(|| panic!("{md}"));
-    assert!(row.contains("| 1.000 ± 0.000 (n=50) |") && row.contains("(n=2)"), "{row}");
-    assert!(md.contains("| CartPole-v1 | OVI | — | 0/1 |") || md.contains("| CartPole-v1 | OVI | — | 1/1 |"), "{md}");
+    assert!(
+        row.contains("| 1.000 ± 0.000 (n=50) |") && row.contains("(n=2)"),
+        "{row}"
+    );
+    assert!(
+        md.contains("| CartPole-v1 | OVI | — | 0/1 |") || md.contains("| CartPole-v1 | OVI | — | 1/1 |"),
+        "{md}"
+    );
     let csv = std::fs::read_to_string(j1.join("report.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + 4 * 2 * 2);
     for f in [

@@ -196,9 +196,14 @@ fn report_only_reads_records_and_says_what_is_missing() {
     assert!(md.contains("shard 0 of 3"), "{md}");
     let csv = std::fs::read_to_string(elsewhere.join("report.csv")).unwrap();
     let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
-    let planned = header.iter().position(|h| *h == "planned_seeds").expect("planned_seeds column");
+    let planned = header
+        .iter()
+        .position(|h| *h == "planned_seeds")
+        .expect("planned_seeds column");
     assert!(
-        csv.lines().skip(1).all(|l| l.split(',').nth(planned) == Some("3")),
+        csv.lines()
+            .skip(1)
+            .all(|l| l.split(',').nth(planned) == Some("3")),
         "{csv}"
     );
     // The whole sweep, resumed into the same tree, completes it (the writer repairs its own

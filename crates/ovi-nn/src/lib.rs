@@ -22,7 +22,6 @@
 //! and deterministic: same inputs and seed give bit-identical results.
 
 mod error;
-mod fused;
 pub mod init;
 pub mod io;
 pub mod loss;

@@ -1,7 +1,6 @@
 //! The multi-layer perceptron, its parameter layout, and batched forward/backward.
 
 use crate::error::{check_len, NnError, Result};
-use crate::fused::{fused_product, Epilogue};
 use crate::matmul::{matmul, Init, Op};
 use crate::simd::multiversion;
 use std::ops::Range;
@@ -183,13 +182,6 @@ impl Mlp {
         Workspace::new(self, max_rows)
     }
 
-    /// Whether layer `lr`'s hidden-side products go to the fused kernels (`fused.rs`): tanh,
-    /// and the shapes that would otherwise go to faer (every dimension ≥ 16), whose bits the
-    /// fused kernels reproduce.
-    fn fuses(&self, lr: &LayerRange, n: usize) -> bool {
-        self.activation == Activation::Tanh && lr.fan_in >= 16 && lr.fan_out >= 16 && n >= 16
-    }
-
     /// Batched forward pass. `x` is row-major `[n × input_dim]`; returns the row-major
     /// `[n × output_dim]` output (a view into `ws`), and keeps the activations in `ws` for
     /// [`Mlp::backward`]. Allocates only if `n` exceeds every batch `ws` has seen.
@@ -218,24 +210,6 @@ impl Mlp {
                 rs: n,
                 cs: 1,
             };
-            if l < last
-                && self.fuses(lr, n)
-                && fused_product(
-                    lr.fan_out,
-                    lr.fan_in,
-                    n,
-                    w.data,
-                    w.rs,
-                    1,
-                    input,
-                    n,
-                    out,
-                    n,
-                    Epilogue::BiasTanh(bias),
-                )
-            {
-                continue;
-            }
             matmul(lr.fan_out, lr.fan_in, n, w, a, out, n, Init::Bias(bias));
             if l < last {
                 apply_activation(self.activation, out);
@@ -262,12 +236,9 @@ impl Mlp {
         let dout = self.output_dim();
         transpose(d_out, n, dout, &mut ws.da[..dout * n]);
         let last = self.layers.len() - 1;
-        // Whether the layer above already multiplied δ by this layer's activation derivative
-        // (the fused input-gradient kernel).
-        let mut grad_applied = false;
         for (l, lr) in self.layers.iter().enumerate().rev() {
             let delta = &mut ws.da[..lr.fan_out * n];
-            if l < last && !grad_applied {
+            if l < last {
                 apply_activation_grad(self.activation, &ws.acts[l + 1][..lr.fan_out * n], delta);
             }
             let delta = &ws.da[..lr.fan_out * n];
@@ -302,26 +273,6 @@ impl Mlp {
                     cs: lr.fan_in,
                 };
                 let prev = &mut ws.db[..lr.fan_in * n];
-                let y = &ws.acts[l][..lr.fan_in * n];
-                // The layer below is hidden (l > 0), so its tanh' can be fused in.
-                grad_applied = self.fuses(lr, n)
-                    && fused_product(
-                        lr.fan_in,
-                        lr.fan_out,
-                        n,
-                        w.data,
-                        1,
-                        lr.fan_in,
-                        delta,
-                        n,
-                        prev,
-                        n,
-                        Epilogue::TanhGrad(y),
-                    );
-                if grad_applied {
-                    std::mem::swap(&mut ws.da, &mut ws.db);
-                    continue;
-                }
                 matmul(
                     lr.fan_in,
                     lr.fan_out,
@@ -459,8 +410,19 @@ multiversion! {
 #[allow(clippy::manual_clamp)]
 #[inline(always)]
 pub fn tanh_f32(x: f32) -> f32 {
-    use tanh_coefficients::{A, B, TINY};
-    // NaN falls through every compare below and stays NaN.
+    const A1: f32 = 4.893_524_6e-3;
+    const A3: f32 = 6.372_619_3e-4;
+    const A5: f32 = 1.485_722_4e-5;
+    const A7: f32 = 5.122_297e-8;
+    const A9: f32 = -8.604_672e-11;
+    const A11: f32 = 2.000_188e-13;
+    const A13: f32 = -2.760_768_5e-16;
+    const B0: f32 = 4.893_525e-3;
+    const B2: f32 = 2.268_434_7e-3;
+    const B4: f32 = 1.185_347_1e-4;
+    const B6: f32 = 1.198_258_4e-6;
+    // Plain compares and selects (no f32::clamp / abs calls) so LLVM vectorizes the loop;
+    // NaN falls through every compare and stays NaN.
     let xc = if x > 9.0 {
         9.0
     } else if x < -9.0 {
@@ -469,8 +431,8 @@ pub fn tanh_f32(x: f32) -> f32 {
         x
     };
     let x2 = xc * xc;
-    let p = ((((((A[6] * x2 + A[5]) * x2 + A[4]) * x2 + A[3]) * x2 + A[2]) * x2 + A[1]) * x2 + A[0]) * xc;
-    let q = ((B[3] * x2 + B[2]) * x2 + B[1]) * x2 + B[0];
+    let p = ((((((A13 * x2 + A11) * x2 + A9) * x2 + A7) * x2 + A5) * x2 + A3) * x2 + A1) * xc;
+    let q = ((B6 * x2 + B4) * x2 + B2) * x2 + B0;
     let r = p / q;
     let r = if r > 1.0 {
         1.0
@@ -480,28 +442,11 @@ pub fn tanh_f32(x: f32) -> f32 {
         r
     };
     // Tiny inputs: tanh(x) = x to f32 precision (keeps the relative error small).
-    if x < TINY && x > -TINY {
+    if x < 4e-4 && x > -4e-4 {
         x
     } else {
         r
     }
-}
-
-/// [`tanh_f32`]'s constants, shared with the fused kernels (`fused.rs`): odd numerator
-/// `A[0]·x + A[1]·x³ + … + A[6]·x¹³`, even denominator `B[0] + B[1]·x² + … + B[3]·x⁶`, and the
-/// bound below which tanh(x) = x to f32 precision.
-pub(crate) mod tanh_coefficients {
-    pub const A: [f32; 7] = [
-        4.893_524_6e-3,
-        6.372_619_3e-4,
-        1.485_722_4e-5,
-        5.122_297e-8,
-        -8.604_672e-11,
-        2.000_188e-13,
-        -2.760_768_5e-16,
-    ];
-    pub const B: [f32; 4] = [4.893_525e-3, 2.268_434_7e-3, 1.185_347_1e-4, 1.198_258_4e-6];
-    pub const TINY: f32 = 4e-4;
 }
 
 /// Per-network scratch memory for forward/backward: feature-major activations of every

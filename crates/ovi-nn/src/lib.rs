@@ -18,7 +18,7 @@
 //!
 //! Internally activations are feature-major so every matrix product runs along the batch;
 //! products go to `faer` when every dimension is ≥ 16 and to hand-written kernels otherwise
-//! (see `matmul.rs`; measurements in `docs/performance.md`). Everything is single-threaded
+//! (see `matmul/`; measurements in `docs/performance.md`). Everything is single-threaded
 //! and deterministic: same inputs and seed give bit-identical results.
 
 mod error;

@@ -6,7 +6,7 @@ use super::{check_index, check_len, check_shape};
 use crate::error::Result;
 use crate::simd::{ln_f32, multiversion};
 
-/// `F.cross_entropy(logits, targets)`: mean over rows of −log softmax(z)[target].
+/// `F.cross_entropy(logits, targets)`: mean over rows of `−log softmax(z)[target]`.
 pub fn cross_entropy(logits: &[f32], n: usize, a: usize, targets: &[usize], grad: &mut [f32]) -> Result<f32> {
     check_shape("cross_entropy logits", logits, n, a, grad)?;
     check_len("cross_entropy targets", targets.len(), n)?;

@@ -39,8 +39,8 @@
 //! member `true_member` is the true verifier. Members whose target is out of reach accept
 //! nothing on that prompt.
 
-use super::params::{check_range, Reader};
-use super::{CotTask, Shape, MAX_HORIZON, MAX_PROMPT_LEN, MAX_PROMPT_VOCAB, MAX_REWARD_CLASS, MAX_VOCAB};
+use super::params::{pairs, PromptParams, Reader, RewardClassParams};
+use super::{CotTask, Shape, MAX_REWARD_CLASS};
 use crate::EnvError;
 
 /// The registered id.
@@ -48,35 +48,31 @@ pub const ID: &str = "CoT-ManyAnswers-v0";
 /// Default horizon (the registry's `max_episode_steps`).
 pub const DEFAULT_HORIZON: usize = 6;
 
-/// Parameters of [`ManyAnswers`]; keys as in [`ManyAnswersParams::KEYS`].
+/// Parameters of [`ManyAnswers`]; keys as in [`ManyAnswersParams::KEYS`]. Defaults: `horizon`
+/// 6, `vocab` 4, `prompt_len` 4, `prompt_vocab` 4, `key` 0x5eed_c07a (the expert's hash key),
+/// `reward_class` 8, `true_member` 3 mod `reward_class`.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct ManyAnswersParams {
-    /// `horizon`: H, tokens per response (1..=32, default 6).
-    pub horizon: usize,
-    /// `vocab`: |Σ| (2..=16, default 4).
-    pub vocab: usize,
-    /// `prompt_len`: prompt digits (1..=32, default 4).
-    pub prompt_len: usize,
-    /// `prompt_vocab`: prompt alphabet (2..=16, default 4).
-    pub prompt_vocab: usize,
-    /// `key`: the expert's hash key (any u64, decimal or 0x hex; default 0x5eed_c07a).
-    pub key: u64,
-    /// `reward_class`: |R| (1..=1024, default 8).
-    pub reward_class: usize,
-    /// `true_member`: index of the true verifier in R (< reward_class; default 3 mod reward_class).
-    pub true_member: usize,
+    /// The token layout and the expert's hash key.
+    pub prompt: PromptParams,
+    /// The sequence-level baseline's reward class.
+    pub class: RewardClassParams,
 }
 
 impl Default for ManyAnswersParams {
     fn default() -> Self {
         ManyAnswersParams {
-            horizon: DEFAULT_HORIZON,
-            vocab: 4,
-            prompt_len: 4,
-            prompt_vocab: 4,
-            key: 0x5eed_c07a,
-            reward_class: 8,
-            true_member: 3,
+            prompt: PromptParams {
+                horizon: DEFAULT_HORIZON,
+                vocab: 4,
+                prompt_len: 4,
+                prompt_vocab: 4,
+                key: 0x5eed_c07a,
+            },
+            class: RewardClassParams {
+                reward_class: 8,
+                true_member: 3,
+            },
         }
     }
 }
@@ -96,32 +92,27 @@ impl ManyAnswersParams {
     pub fn from_pairs(pairs: &[(String, String)]) -> Result<Self, EnvError> {
         let d = Self::default();
         let mut r = Reader::new(ID, pairs)?;
-        let mut p = ManyAnswersParams {
-            horizon: r.usize("horizon", d.horizon)?,
-            vocab: r.usize("vocab", d.vocab)?,
-            prompt_len: r.usize("prompt_len", d.prompt_len)?,
-            prompt_vocab: r.usize("prompt_vocab", d.prompt_vocab)?,
-            key: r.u64("key", d.key)?,
-            reward_class: r.usize("reward_class", d.reward_class)?,
-            true_member: 0,
+        let p = ManyAnswersParams {
+            prompt: PromptParams::read(&mut r, &d.prompt)?,
+            class: RewardClassParams::read(&mut r, d.class.reward_class, d.class.true_member)?,
         };
-        // The default true member follows a non-default reward_class, so that setting
-        // reward_class alone stays valid.
-        p.true_member = r.usize("true_member", d.true_member % p.reward_class.max(1))?;
         r.finish(Self::KEYS)?;
         p.validate()?;
         Ok(p)
     }
 
     pub fn validate(&self) -> Result<(), EnvError> {
-        check_range(ID, "horizon", self.horizon, 1, MAX_HORIZON)?;
-        check_range(ID, "vocab", self.vocab, 2, MAX_VOCAB)?;
-        check_range(ID, "prompt_len", self.prompt_len, 1, MAX_PROMPT_LEN)?;
-        check_range(ID, "prompt_vocab", self.prompt_vocab, 2, MAX_PROMPT_VOCAB)?;
-        check_range(ID, "reward_class", self.reward_class, 1, MAX_REWARD_CLASS)?;
-        check_range(ID, "true_member", self.true_member, 0, self.reward_class - 1)?;
-        let max_target = self.prompt_len * (self.prompt_vocab - 1);
-        let max_sum = self.horizon * (self.vocab - 1);
+        self.prompt.validate(ID)?;
+        self.class.validate(ID, MAX_REWARD_CLASS)?;
+        let PromptParams {
+            horizon,
+            vocab,
+            prompt_len,
+            prompt_vocab,
+            ..
+        } = self.prompt;
+        let max_target = prompt_len * (prompt_vocab - 1);
+        let max_sum = horizon * (vocab - 1);
         if max_target > max_sum {
             return Err(EnvError::Invalid(format!(
                 "{ID}: parameter `prompt_len`: targets up to prompt_len·(prompt_vocab−1) = {max_target} \
@@ -133,16 +124,10 @@ impl ManyAnswersParams {
     }
 
     pub fn to_pairs(&self) -> Vec<(String, String)> {
-        let v = [
-            self.horizon.to_string(),
-            self.vocab.to_string(),
-            self.prompt_len.to_string(),
-            self.prompt_vocab.to_string(),
-            format!("{:#x}", self.key),
-            self.reward_class.to_string(),
-            self.true_member.to_string(),
-        ];
-        Self::KEYS.iter().map(|k| k.to_string()).zip(v).collect()
+        pairs(
+            Self::KEYS,
+            self.prompt.values().into_iter().chain(self.class.values()),
+        )
     }
 }
 
@@ -170,7 +155,7 @@ impl ManyAnswers {
     /// `good[a]`: whether `prefix · a` can still be completed to a sum of exactly `target`.
     fn good_for_target(&self, target: i64, prefix: &[usize], good: &mut [bool]) {
         let left = target - prefix.iter().sum::<usize>() as i64;
-        let rest = ((self.p.horizon - prefix.len() - 1) * (self.p.vocab - 1)) as i64;
+        let rest = ((self.p.prompt.horizon - prefix.len() - 1) * (self.p.prompt.vocab - 1)) as i64;
         for (a, g) in good.iter_mut().enumerate() {
             *g = (0..=rest).contains(&(left - a as i64));
         }
@@ -178,8 +163,7 @@ impl ManyAnswers {
 
     /// The offset `c_v` of variant `v` of the reward class: 0, +1, −1, +2, −2, …
     pub fn member_offset(&self, i: usize) -> i64 {
-        let n = self.p.reward_class;
-        let v = (i + n - self.p.true_member) % n;
+        let v = self.p.class.offset(i);
         let m = v.div_ceil(2) as i64;
         if v % 2 == 1 {
             m
@@ -195,12 +179,7 @@ impl CotTask for ManyAnswers {
     }
 
     fn shape(&self) -> Shape {
-        Shape {
-            horizon: self.p.horizon,
-            vocab: self.p.vocab,
-            prompt_len: self.p.prompt_len,
-            prompt_vocab: self.p.prompt_vocab,
-        }
+        self.p.prompt.shape()
     }
 
     fn params(&self) -> Vec<(String, String)> {
@@ -216,15 +195,15 @@ impl CotTask for ManyAnswers {
     }
 
     fn expert_key(&self) -> u64 {
-        self.p.key
+        self.p.prompt.key
     }
 
     fn reward_class_size(&self) -> usize {
-        self.p.reward_class
+        self.p.class.reward_class
     }
 
     fn true_member(&self) -> usize {
-        self.p.true_member
+        self.p.class.true_member
     }
 
     fn member_accepts(&self, i: usize, x: &[usize], y: &[usize]) -> bool {

@@ -9,6 +9,7 @@
 //! names the parameter. Ranges are bounded so that no parameter can make an environment
 //! allocate more than a few kilobytes (the enumeration of [`super::tabular`] has its own cap).
 
+use super::{Shape, MAX_HORIZON, MAX_PROMPT_LEN, MAX_PROMPT_VOCAB, MAX_REWARD_CLASS, MAX_VOCAB};
 use crate::EnvError;
 
 /// Reads `"k1=v1,k2=v2"` (whitespace around keys and values ignored; an empty string is
@@ -116,6 +117,121 @@ pub fn check_range(id: &str, name: &str, value: usize, lo: usize, hi: usize) -> 
             "{id}: parameter `{name}` must be in {lo}..={hi}, got {value}"
         )))
     }
+}
+
+/// The keys the prompt-and-response tasks (CoT-ManyAnswers, CoT-Search) share: the token
+/// layout and the key of the expert's hash or of the verifier. The defaults are each task's.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PromptParams {
+    /// `horizon`: H, tokens per response (1..=32).
+    pub horizon: usize,
+    /// `vocab`: |Σ| (2..=16).
+    pub vocab: usize,
+    /// `prompt_len`: prompt digits (1..=32).
+    pub prompt_len: usize,
+    /// `prompt_vocab`: prompt alphabet (2..=16).
+    pub prompt_vocab: usize,
+    /// `key`: any u64, decimal or 0x hex.
+    pub key: u64,
+}
+
+impl PromptParams {
+    /// The keys, in their canonical order (first in an env name's parameters).
+    pub const KEYS: [&'static str; 5] = ["horizon", "vocab", "prompt_len", "prompt_vocab", "key"];
+
+    /// `defaults` overridden by the keys `r` holds.
+    pub fn read(r: &mut Reader, defaults: &PromptParams) -> Result<Self, EnvError> {
+        Ok(PromptParams {
+            horizon: r.usize("horizon", defaults.horizon)?,
+            vocab: r.usize("vocab", defaults.vocab)?,
+            prompt_len: r.usize("prompt_len", defaults.prompt_len)?,
+            prompt_vocab: r.usize("prompt_vocab", defaults.prompt_vocab)?,
+            key: r.u64("key", defaults.key)?,
+        })
+    }
+
+    pub fn validate(&self, id: &str) -> Result<(), EnvError> {
+        check_range(id, "horizon", self.horizon, 1, MAX_HORIZON)?;
+        check_range(id, "vocab", self.vocab, 2, MAX_VOCAB)?;
+        check_range(id, "prompt_len", self.prompt_len, 1, MAX_PROMPT_LEN)?;
+        check_range(id, "prompt_vocab", self.prompt_vocab, 2, MAX_PROMPT_VOCAB)
+    }
+
+    /// The values of [`Self::KEYS`], as [`Reader`] reads them back.
+    pub fn values(&self) -> [String; 5] {
+        [
+            self.horizon.to_string(),
+            self.vocab.to_string(),
+            self.prompt_len.to_string(),
+            self.prompt_vocab.to_string(),
+            format!("{:#x}", self.key),
+        ]
+    }
+
+    pub fn shape(&self) -> Shape {
+        Shape {
+            horizon: self.horizon,
+            vocab: self.vocab,
+            prompt_len: self.prompt_len,
+            prompt_vocab: self.prompt_vocab,
+        }
+    }
+}
+
+/// The reward class R of the sequence-level baseline, which every task takes: its size and
+/// the index of the true verifier in it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RewardClassParams {
+    /// `reward_class`: |R| (1..=1024, or fewer where the task has fewer distinct members).
+    pub reward_class: usize,
+    /// `true_member`: the true verifier's index (< reward_class).
+    pub true_member: usize,
+}
+
+impl RewardClassParams {
+    /// The keys, in their canonical order (last in an env name's parameters).
+    pub const KEYS: [&'static str; 2] = ["reward_class", "true_member"];
+
+    /// The class size (default `size`) and the true member; the latter's default is
+    /// `true_member` modulo the size read, so that setting `reward_class` alone stays valid.
+    pub fn read(r: &mut Reader, size: usize, true_member: usize) -> Result<Self, EnvError> {
+        let reward_class = r.usize("reward_class", size)?;
+        let true_member = r.usize("true_member", true_member % reward_class.max(1))?;
+        Ok(RewardClassParams {
+            reward_class,
+            true_member,
+        })
+    }
+
+    /// `largest` caps the class below [`MAX_REWARD_CLASS`] for a task with fewer members.
+    pub fn validate(&self, id: &str, largest: usize) -> Result<(), EnvError> {
+        check_range(
+            id,
+            "reward_class",
+            self.reward_class,
+            1,
+            largest.min(MAX_REWARD_CLASS),
+        )?;
+        check_range(id, "true_member", self.true_member, 0, self.reward_class - 1)
+    }
+
+    pub fn values(&self) -> [String; 2] {
+        [self.reward_class.to_string(), self.true_member.to_string()]
+    }
+
+    /// `v = (i − true_member) mod |R|`: how far member `i` is from the true verifier (0 for
+    /// the true one); each task maps `v` to its variant of the verifier.
+    pub fn offset(&self, i: usize) -> usize {
+        let n = self.reward_class;
+        (i + n - self.true_member) % n
+    }
+}
+
+/// `keys` paired with `values` (the canonical order of an env name's parameters).
+pub fn pairs(keys: &[&str], values: impl IntoIterator<Item = String>) -> Vec<(String, String)> {
+    let out: Vec<(String, String)> = keys.iter().map(|k| k.to_string()).zip(values).collect();
+    debug_assert_eq!(out.len(), keys.len());
+    out
 }
 
 /// Formats pairs back as `"k1=v1,k2=v2"` (what [`parse_params`] reads).

@@ -38,7 +38,7 @@
 //! `v = (i − true_member) mod |R|` and mask `M_v = all positions XOR v` (bit `l` of `v` drops
 //! or adds position `l + 1`). Member `true_member` (mask = all positions) is the true verifier.
 
-use super::params::{check_range, Reader};
+use super::params::{check_range, pairs, Reader, RewardClassParams};
 use super::{CotTask, Shape, MAX_HORIZON, MAX_REWARD_CLASS, MAX_VOCAB};
 use crate::EnvError;
 
@@ -47,18 +47,17 @@ pub const ID: &str = "CoT-Parity-v0";
 /// Default horizon (the registry's `max_episode_steps`).
 pub const DEFAULT_HORIZON: usize = 8;
 
-/// Parameters of [`Parity`]; keys as in [`ParityParams::KEYS`].
+/// Parameters of [`Parity`]; keys as in [`ParityParams::KEYS`]. Defaults: `horizon` 8,
+/// `modulus` 2, `reward_class` 8 (2^horizon below horizon 3), `true_member` 5 mod
+/// `reward_class`.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct ParityParams {
-    /// `horizon`: H = prompt length = chain length (1..=32, default 8).
+    /// `horizon`: H = prompt length = chain length (1..=32).
     pub horizon: usize,
-    /// `modulus`: the sums are taken modulo this; also |Σ| and the prompt alphabet (2..=16,
-    /// default 2).
+    /// `modulus`: the sums are taken modulo this; also |Σ| and the prompt alphabet (2..=16).
     pub modulus: usize,
-    /// `reward_class`: |R| (1..=min(1024, 2^horizon); default 8, or 2^horizon below horizon 3).
-    pub reward_class: usize,
-    /// `true_member`: index of the true verifier in R (< reward_class; default 5 mod reward_class).
-    pub true_member: usize,
+    /// The sequence-level baseline's reward class (at most 2^horizon members).
+    pub class: RewardClassParams,
 }
 
 impl Default for ParityParams {
@@ -66,8 +65,10 @@ impl Default for ParityParams {
         ParityParams {
             horizon: DEFAULT_HORIZON,
             modulus: 2,
-            reward_class: 8,
-            true_member: 5,
+            class: RewardClassParams {
+                reward_class: 8,
+                true_member: 5,
+            },
         }
     }
 }
@@ -81,16 +82,16 @@ impl ParityParams {
         let mut r = Reader::new(ID, pairs)?;
         let horizon = r.usize("horizon", d.horizon)?;
         // There are only 2^horizon masks: below horizon 3 the default class is all of them.
-        let class_default = if horizon < 3 { 1 << horizon } else { d.reward_class };
-        let mut p = ParityParams {
+        let class_default = if horizon < 3 {
+            1 << horizon
+        } else {
+            d.class.reward_class
+        };
+        let p = ParityParams {
             horizon,
             modulus: r.usize("modulus", d.modulus)?,
-            reward_class: r.usize("reward_class", class_default)?,
-            true_member: 0,
+            class: RewardClassParams::read(&mut r, class_default, d.class.true_member)?,
         };
-        // The default true member follows a non-default reward_class, so that setting
-        // horizon or reward_class alone stays valid.
-        p.true_member = r.usize("true_member", d.true_member % p.reward_class.max(1))?;
         r.finish(Self::KEYS)?;
         p.validate()?;
         Ok(p)
@@ -101,19 +102,12 @@ impl ParityParams {
         check_range(ID, "modulus", self.modulus, 2, MAX_VOCAB)?;
         // 2^horizon distinct masks (horizon ≤ 32, so the shift fits).
         let masks = (1u64 << self.horizon).min(MAX_REWARD_CLASS as u64) as usize;
-        check_range(ID, "reward_class", self.reward_class, 1, masks)?;
-        check_range(ID, "true_member", self.true_member, 0, self.reward_class - 1)?;
-        Ok(())
+        self.class.validate(ID, masks)
     }
 
     pub fn to_pairs(&self) -> Vec<(String, String)> {
-        let v = [
-            self.horizon.to_string(),
-            self.modulus.to_string(),
-            self.reward_class.to_string(),
-            self.true_member.to_string(),
-        ];
-        Self::KEYS.iter().map(|k| k.to_string()).zip(v).collect()
+        let own = [self.horizon.to_string(), self.modulus.to_string()];
+        pairs(Self::KEYS, own.into_iter().chain(self.class.values()))
     }
 }
 
@@ -135,8 +129,7 @@ impl Parity {
 
     /// The mask of member `i` (bit `l` set: position `l + 1` is summed).
     pub fn member_mask(&self, i: usize) -> u64 {
-        let n = self.p.reward_class;
-        let v = ((i + n - self.p.true_member) % n) as u64;
+        let v = self.p.class.offset(i) as u64;
         ((1u64 << self.p.horizon) - 1) ^ v
     }
 
@@ -205,11 +198,11 @@ impl CotTask for Parity {
     }
 
     fn reward_class_size(&self) -> usize {
-        self.p.reward_class
+        self.p.class.reward_class
     }
 
     fn true_member(&self) -> usize {
-        self.p.true_member
+        self.p.class.true_member
     }
 
     fn member_accepts(&self, i: usize, x: &[usize], y: &[usize]) -> bool {

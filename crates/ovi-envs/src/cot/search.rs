@@ -34,11 +34,8 @@
 //! `v = (i − true_member) mod |R|`: `k_0 = key`, `k_v = splitmix64(key ^ v · 0x9E37_79B9_7F4A_7C15)`
 //! for `v > 0`. Member `true_member` is the true verifier.
 
-use super::params::{check_range, Reader};
-use super::{
-    hash_state, splitmix64, CotTask, Shape, MAX_HORIZON, MAX_PROMPT_LEN, MAX_PROMPT_VOCAB, MAX_REWARD_CLASS,
-    MAX_VOCAB,
-};
+use super::params::{check_range, pairs, PromptParams, Reader, RewardClassParams};
+use super::{hash_state, splitmix64, CotTask, Shape, MAX_HORIZON, MAX_REWARD_CLASS};
 use crate::EnvError;
 
 /// The registered id.
@@ -50,38 +47,34 @@ pub const MAX_ANSWERS: usize = 16;
 
 const TAG_TARGET: u64 = 0x7a67;
 
-/// Parameters of [`Search`]; keys as in [`SearchParams::KEYS`].
+/// Parameters of [`Search`]; keys as in [`SearchParams::KEYS`]. Defaults: `horizon` 6, `vocab`
+/// 4, `prompt_len` 4, `prompt_vocab` 4, `key` 0xc0de_5ea2 (the verifier's key), `answers` 1,
+/// `reward_class` 16, `true_member` 7 mod `reward_class`.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct SearchParams {
-    /// `horizon`: H (1..=32, default 6).
-    pub horizon: usize,
-    /// `vocab`: |Σ| (2..=16, default 4).
-    pub vocab: usize,
-    /// `prompt_len`: prompt digits (1..=32, default 4).
-    pub prompt_len: usize,
-    /// `prompt_vocab`: prompt alphabet (2..=16, default 4).
-    pub prompt_vocab: usize,
-    /// `key`: the verifier's key (any u64, decimal or 0x hex; default 0xc0de_5ea2).
-    pub key: u64,
-    /// `answers`: accepted responses per prompt (1..=16, default 1; duplicates collapse).
+    /// The token layout and the verifier's key.
+    pub prompt: PromptParams,
+    /// `answers`: accepted responses per prompt (1..=16; duplicates collapse).
     pub answers: usize,
-    /// `reward_class`: |R| (1..=1024, default 16).
-    pub reward_class: usize,
-    /// `true_member`: index of the true verifier in R (< reward_class; default 7 mod reward_class).
-    pub true_member: usize,
+    /// The sequence-level baseline's reward class.
+    pub class: RewardClassParams,
 }
 
 impl Default for SearchParams {
     fn default() -> Self {
         SearchParams {
-            horizon: DEFAULT_HORIZON,
-            vocab: 4,
-            prompt_len: 4,
-            prompt_vocab: 4,
-            key: 0xc0de_5ea2,
+            prompt: PromptParams {
+                horizon: DEFAULT_HORIZON,
+                vocab: 4,
+                prompt_len: 4,
+                prompt_vocab: 4,
+                key: 0xc0de_5ea2,
+            },
             answers: 1,
-            reward_class: 16,
-            true_member: 7,
+            class: RewardClassParams {
+                reward_class: 16,
+                true_member: 7,
+            },
         }
     }
 }
@@ -102,47 +95,32 @@ impl SearchParams {
     pub fn from_pairs(pairs: &[(String, String)]) -> Result<Self, EnvError> {
         let d = Self::default();
         let mut r = Reader::new(ID, pairs)?;
-        let mut p = SearchParams {
-            horizon: r.usize("horizon", d.horizon)?,
-            vocab: r.usize("vocab", d.vocab)?,
-            prompt_len: r.usize("prompt_len", d.prompt_len)?,
-            prompt_vocab: r.usize("prompt_vocab", d.prompt_vocab)?,
-            key: r.u64("key", d.key)?,
+        let p = SearchParams {
+            prompt: PromptParams::read(&mut r, &d.prompt)?,
             answers: r.usize("answers", d.answers)?,
-            reward_class: r.usize("reward_class", d.reward_class)?,
-            true_member: 0,
+            class: RewardClassParams::read(&mut r, d.class.reward_class, d.class.true_member)?,
         };
-        // The default true member follows a non-default reward_class, so that setting
-        // reward_class alone stays valid.
-        p.true_member = r.usize("true_member", d.true_member % p.reward_class.max(1))?;
         r.finish(Self::KEYS)?;
         p.validate()?;
         Ok(p)
     }
 
     pub fn validate(&self) -> Result<(), EnvError> {
-        check_range(ID, "horizon", self.horizon, 1, MAX_HORIZON)?;
-        check_range(ID, "vocab", self.vocab, 2, MAX_VOCAB)?;
-        check_range(ID, "prompt_len", self.prompt_len, 1, MAX_PROMPT_LEN)?;
-        check_range(ID, "prompt_vocab", self.prompt_vocab, 2, MAX_PROMPT_VOCAB)?;
+        self.prompt.validate(ID)?;
         check_range(ID, "answers", self.answers, 1, MAX_ANSWERS)?;
-        check_range(ID, "reward_class", self.reward_class, 1, MAX_REWARD_CLASS)?;
-        check_range(ID, "true_member", self.true_member, 0, self.reward_class - 1)?;
-        Ok(())
+        self.class.validate(ID, MAX_REWARD_CLASS)
     }
 
     pub fn to_pairs(&self) -> Vec<(String, String)> {
-        let v = [
-            self.horizon.to_string(),
-            self.vocab.to_string(),
-            self.prompt_len.to_string(),
-            self.prompt_vocab.to_string(),
-            format!("{:#x}", self.key),
-            self.answers.to_string(),
-            self.reward_class.to_string(),
-            self.true_member.to_string(),
-        ];
-        Self::KEYS.iter().map(|k| k.to_string()).zip(v).collect()
+        let answers = std::iter::once(self.answers.to_string());
+        pairs(
+            Self::KEYS,
+            self.prompt
+                .values()
+                .into_iter()
+                .chain(answers)
+                .chain(self.class.values()),
+        )
     }
 }
 
@@ -164,12 +142,11 @@ impl Search {
 
     /// The verifier key of reward-class member `i`.
     pub fn member_key(&self, i: usize) -> u64 {
-        let n = self.p.reward_class;
-        let v = ((i + n - self.p.true_member) % n) as u64;
+        let v = self.p.class.offset(i) as u64;
         if v == 0 {
-            self.p.key
+            self.p.prompt.key
         } else {
-            splitmix64(self.p.key ^ v.wrapping_mul(0x9E37_79B9_7F4A_7C15))
+            splitmix64(self.p.prompt.key ^ v.wrapping_mul(0x9E37_79B9_7F4A_7C15))
         }
     }
 
@@ -178,13 +155,13 @@ impl Search {
         let mut h = hash_state(key, TAG_TARGET ^ ((j as u64) << 16), x, &[]);
         for t in out.iter_mut() {
             h = splitmix64(h);
-            *t = (h % self.p.vocab as u64) as usize;
+            *t = (h % self.p.prompt.vocab as u64) as usize;
         }
     }
 
     fn accepts_with(&self, key: u64, x: &[usize], y: &[usize]) -> bool {
         let mut t = [0usize; MAX_HORIZON];
-        let t = &mut t[..self.p.horizon];
+        let t = &mut t[..self.p.prompt.horizon];
         (0..self.p.answers).any(|j| {
             self.target(key, x, j, t);
             t == y
@@ -194,7 +171,7 @@ impl Search {
     fn good_with(&self, key: u64, x: &[usize], prefix: &[usize], good: &mut [bool]) {
         good.fill(false);
         let mut t = [0usize; MAX_HORIZON];
-        let t = &mut t[..self.p.horizon];
+        let t = &mut t[..self.p.prompt.horizon];
         for j in 0..self.p.answers {
             self.target(key, x, j, t);
             if t[..prefix.len()] == *prefix {
@@ -210,12 +187,7 @@ impl CotTask for Search {
     }
 
     fn shape(&self) -> Shape {
-        Shape {
-            horizon: self.p.horizon,
-            vocab: self.p.vocab,
-            prompt_len: self.p.prompt_len,
-            prompt_vocab: self.p.prompt_vocab,
-        }
+        self.p.prompt.shape()
     }
 
     fn params(&self) -> Vec<(String, String)> {
@@ -223,23 +195,23 @@ impl CotTask for Search {
     }
 
     fn accepts(&self, x: &[usize], y: &[usize]) -> bool {
-        self.accepts_with(self.p.key, x, y)
+        self.accepts_with(self.p.prompt.key, x, y)
     }
 
     fn good_tokens(&self, x: &[usize], prefix: &[usize], good: &mut [bool]) {
-        self.good_with(self.p.key, x, prefix, good)
+        self.good_with(self.p.prompt.key, x, prefix, good)
     }
 
     fn expert_key(&self) -> u64 {
-        self.p.key
+        self.p.prompt.key
     }
 
     fn reward_class_size(&self) -> usize {
-        self.p.reward_class
+        self.p.class.reward_class
     }
 
     fn true_member(&self) -> usize {
-        self.p.true_member
+        self.p.class.true_member
     }
 
     fn member_accepts(&self, i: usize, x: &[usize], y: &[usize]) -> bool {

@@ -408,16 +408,9 @@ pub fn realizable_bandit(
             rstar[x * na + rng.below(na)] = 1.0;
         }
     }
-    let pos = rng.below(m);
-    let members = (0..m)
-        .map(|i| {
-            if i == pos {
-                rstar.clone()
-            } else {
-                (0..ns * na).map(|_| bit(rng, 0.5)).collect()
-            }
-        })
-        .collect();
+    let members = members_with_truth(&rstar, m, rng, |rng| {
+        (0..ns * na).map(|_| bit(rng, 0.5)).collect()
+    });
     let mut b = MdpBuilder::new(1, ns, na);
     for (s, p) in random_simplex(ns, rng).into_iter().enumerate() {
         b.initial(s, p);
@@ -439,6 +432,20 @@ pub fn realizable_bandit(
         FiniteClass::new(1, ns, na, members)?,
         Policy::new(1, ns, na, probs)?,
     ))
+}
+
+/// The members of a realizable finite class: `size` tables, `truth` at a position drawn first
+/// from `rng`, every other table drawn by `other` in order.
+pub fn members_with_truth(
+    truth: &[f64],
+    size: usize,
+    rng: &mut SimRng,
+    mut other: impl FnMut(&mut SimRng) -> Vec<f64>,
+) -> Vec<Vec<f64>> {
+    let pos = rng.below(size);
+    (0..size)
+        .map(|i| if i == pos { truth.to_vec() } else { other(rng) })
+        .collect()
 }
 
 /// A random MDP (rows uniform on the simplex), a random stochastic expert, and a finite class
@@ -486,16 +493,9 @@ pub fn random(
         .collect();
     let expert = Policy::new(horizon, n_states, n_actions, probs)?;
     let qe = expert_q(&mdp, &expert);
-    let pos = rng.below(class_size);
-    let members = (0..class_size)
-        .map(|i| {
-            if i == pos {
-                qe.clone()
-            } else {
-                (0..qe.len()).map(|_| rng.uniform() * horizon as f64).collect()
-            }
-        })
-        .collect();
+    let members = members_with_truth(&qe, class_size, rng, |rng| {
+        (0..qe.len()).map(|_| rng.uniform() * horizon as f64).collect()
+    });
     let class = FiniteClass::new(horizon, n_states, n_actions, members)?;
     Ok(Instance {
         name: format!("random-h{horizon}-s{n_states}-a{n_actions}"),

@@ -13,7 +13,7 @@ use ovi_tabular::algos::q_ovi_discounted::{q_ovi_discounted, QOviDiscountedParam
 use ovi_tabular::algos::raovi::{raovi, RaoviParams};
 use ovi_tabular::algos::TheoremInputs;
 use ovi_tabular::discounted::DiscountedMdp;
-use ovi_tabular::instances::{expert_q, random, Instance};
+use ovi_tabular::instances::{expert_q, members_with_truth, random, Instance};
 use ovi_tabular::{expected_return, optimal_values, CountingExpert, FiniteClass, Policy, SimRng, ValueClass};
 
 const H: usize = 2;
@@ -31,16 +31,9 @@ fn optimal_instance(seed: u64) -> Instance {
         (0..A).max_by(|&a, &b| q[a].total_cmp(&q[b])).unwrap()
     });
     let qe = expert_q(&base.mdp, &expert);
-    let pos = rng.below(N);
-    let members = (0..N)
-        .map(|i| {
-            if i == pos {
-                qe.clone()
-            } else {
-                (0..qe.len()).map(|_| rng.uniform() * H as f64).collect()
-            }
-        })
-        .collect();
+    let members = members_with_truth(&qe, N, &mut rng, |rng| {
+        (0..qe.len()).map(|_| rng.uniform() * H as f64).collect()
+    });
     Instance {
         class: Some(ValueClass::Finite(FiniteClass::new(H, S, A, members).unwrap())),
         expert,

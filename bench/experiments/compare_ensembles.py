@@ -16,8 +16,6 @@ line prints both counts.
 """
 
 import argparse
-import glob
-import json
 import os
 
 import numpy as np
@@ -43,12 +41,11 @@ def permutation_p(a, b, rng):
 
 
 def read_runs(runs_dir, env, n_traj):
-    rows = []
-    for f in glob.glob(os.path.join(runs_dir, "**", "runs.jsonl"), recursive=True):
-        rows += [json.loads(line) for line in open(f) if line.strip()]
-    if not rows:
-        raise SystemExit(f"{runs_dir}: no runs.jsonl under it")
-    runs = pd.DataFrame(rows)
+    import ovi  # the records as `ovi report` reads them (shards deduplicated, torn lines noted)
+
+    runs = ovi.read_runs(runs_dir)
+    if runs.empty:
+        raise SystemExit(f"{runs_dir}: no run records under it")
     if "expert" not in runs:
         raise SystemExit(f"{runs_dir}: its records name no expert (a sweep over one expert?)")
     runs = runs[(runs["env"] == env) & (runs["n_traj"] == n_traj)]

@@ -13,9 +13,6 @@ Prints a markdown table per learner (properties by |Spearman rho|), and the per-
 """
 
 import argparse
-import glob
-import json
-import os
 
 import numpy as np
 import pandas as pd
@@ -46,12 +43,9 @@ def main():
     a = ap.parse_args()
     props = pd.read_csv(a.props)
     props = props[props["temperature"] == a.temperature].copy()
-    rows = []
-    for f in glob.glob(os.path.join(a.runs, "**", "runs.jsonl"), recursive=True):
-        for line in open(f):
-            if line.strip():
-                rows.append(json.loads(line))
-    runs = pd.DataFrame(rows)
+    import ovi  # the records as `ovi report` reads them (shards deduplicated, torn lines noted)
+
+    runs = ovi.read_runs(a.runs)
     runs = runs[(runs["width"] == a.width) & (runs["n_traj"] == a.n_traj)]
     means = runs.groupby(["expert", "algo"])["normalized"].mean().unstack()
     joined = props.set_index("sha256").join(means, how="inner")
